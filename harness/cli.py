@@ -1,0 +1,221 @@
+"""The `harness` command: run, validate, preview, render, table, calibrate.
+
+User errors print one line, `harness: FILE: FIELD: problem`, and exit 2, without a traceback
+(`--debug` shows one). A batch with failed trials exits 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from harness.errors import HarnessError
+
+log = logging.getLogger("harness")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="harness", description="Directional-compliance snake robot experiments in PyBullet.")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
+    parser.add_argument("--cache-dir", type=Path, default=None, help="world/calibration cache (default: $HARNESS_CACHE_DIR or ~/.cache/harness)")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run an experiment (a batch of trials)", description="Run every trial of an experiment config; resumes by default.")
+    run.add_argument("config", type=Path, help="experiment YAML (or a world YAML: default experiment in that world)")
+    run.add_argument("--out", type=Path, default=None, help="results folder (default: results/<experiment name>)")
+    run.add_argument("--workers", type=int, default=None, help="parallel worker processes (default: one per core)")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a config field, e.g. trial.duration_s=30 (repeatable)")
+    run.add_argument("--no-video", action="store_true", help="record no video")
+    run.add_argument("--fresh", action="store_true", help="delete this experiment's finished trials and start over")
+    run.add_argument("--retry-failed", action="store_true", help="rerun trials recorded as failed")
+    run.add_argument("--no-trial-plots", action="store_true", help="skip the per-trial absition plots")
+
+    val = sub.add_parser("validate", help="check configs and print the resolved config", description="Load and check configs; exit 0 if all are valid, 2 otherwise.")
+    val.add_argument("configs", type=Path, nargs="+", help="experiment or world YAML files")
+    val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a field")
+    val.add_argument("--quiet", action="store_true", help="do not print the resolved configs")
+
+    pre = sub.add_parser("preview", help="render a picture of a world", description="Render a world (with the snake at its first initial pose for an experiment config) to a PNG.")
+    pre.add_argument("config", type=Path, help="world YAML or experiment YAML")
+    pre.add_argument("--seed", type=int, default=None, help="world seed (default: the config's)")
+    pre.add_argument("--out", type=Path, default=Path("preview.png"), help="output PNG (default: preview.png)")
+    pre.add_argument("--size", default="960x720", help="image size WxH (default: 960x720)")
+    pre.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a field")
+
+    ren = sub.add_parser("render", help="re-render a finished trial's video from its recorded poses", description="Re-render a trial's video without re-simulating it.")
+    ren.add_argument("trial_dir", type=Path, help="results/<experiment>/trials/<trial_id>")
+    ren.add_argument("--camera", action="append", default=[], metavar="KEY=VALUE", help="camera field override, e.g. distance_m=3 or overview=true (repeatable)")
+    ren.add_argument("--size", default=None, help="WxH (default: the original size)")
+    ren.add_argument("--format", choices=["mp4", "webm", "png"], default=None, help="output format (default: the original)")
+    ren.add_argument("--out", type=Path, default=None, help="output file (default: TRIAL_DIR/render.<ext>)")
+
+    tab = sub.add_parser("table", help="regenerate and print the summary of a results folder", description="Rebuild trials.csv (from trial records, when present), summary.csv/.md and the Fig. 5 plot.")
+    tab.add_argument("results", type=Path, help="a results folder")
+    tab.add_argument("--no-plot", action="store_true", help="do not redraw the Fig. 5 plot")
+
+    cal = sub.add_parser("calibrate", help="measure (and cache) the absition friction offsets", description="Run NC on flat ground and print the friction offsets per plane.")
+    cal.add_argument("config", type=Path, help="experiment YAML")
+    cal.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a field")
+    return parser
+
+
+def _size(text: str, option: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise HarnessError(f"{option} {text}: expected WIDTHxHEIGHT, e.g. 640x480") from None
+    if not (16 <= w <= 3840 and 16 <= h <= 2160):
+        raise HarnessError(f"{option} {text}: width must be in 16..3840 and height in 16..2160")
+    return w, h
+
+
+def _cache_dir(args) -> Path:
+    from harness.worlds import default_cache_dir
+
+    return args.cache_dir if args.cache_dir is not None else default_cache_dir()
+
+
+def cmd_validate(args) -> int:
+    from harness.config.load import dump_resolved, load_experiment
+
+    bad = 0
+    for path in args.configs:
+        try:
+            cfg = load_experiment(path, args.overrides)
+        except HarnessError as exc:
+            print(f"harness: {exc}", file=sys.stderr)
+            bad += 1
+            continue
+        if not args.quiet:
+            print(f"# --- {path}")
+            print(dump_resolved(cfg))
+        else:
+            print(f"{path}: ok")
+    return 2 if bad else 0
+
+
+def cmd_run(args) -> int:
+    from harness.batch.runner import run_batch
+    from harness.config.load import load_experiment
+
+    cfg = load_experiment(args.config, args.overrides)
+    if args.workers is not None and args.workers < 1:
+        raise HarnessError(f"--workers: must be >= 1 (got {args.workers})")
+    out = args.out if args.out is not None else Path("results") / cfg.name
+    return run_batch(
+        cfg, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
+        retry_failed=args.retry_failed, cache_dir=_cache_dir(args), plots=not args.no_trial_plots,
+    )  # fmt: skip
+
+
+def cmd_preview(args) -> int:
+    from harness.config.load import load_experiment
+    from harness.outputs.preview import preview
+
+    cfg = load_experiment(args.config, args.overrides)
+    path = preview(cfg, args.out, _size(args.size, "--size"), args.seed, _cache_dir(args), with_snake="world" in _top_keys(args.config))
+    print(path)
+    return 0
+
+
+def _top_keys(path: Path) -> set:
+    from harness.config.load import read_yaml_mapping
+
+    return set(read_yaml_mapping(path))
+
+
+def cmd_render(args) -> int:
+    from harness.config.load import apply_overrides
+    from harness.config.schema import CameraConfig
+    from harness.outputs.video import render_trial
+
+    camera = None
+    if args.camera:
+        from pydantic import ValidationError
+
+        from harness.config.load import format_validation_error
+        from harness.config.load import load_experiment as _load
+
+        resolved = args.trial_dir.parent.parent / "config.resolved.yaml"
+        base = _load(resolved).video.camera.model_dump(mode="json") if resolved.exists() else {}
+        try:
+            camera = CameraConfig.model_validate(apply_overrides(base, args.camera))
+        except ValidationError as exc:
+            raise HarnessError(f"--camera: {format_validation_error(exc)}") from None
+    size = _size(args.size, "--size") if args.size else None
+    result = render_trial(args.trial_dir, camera=camera, size=size, out=args.out, fmt=args.format)
+    if result.get("status") != "ok":
+        raise HarnessError(f"{args.trial_dir}: render failed: {result.get('error')}")
+    print(f"{args.trial_dir / result['file']}: {result['frames']} frames")
+    return 0
+
+
+def cmd_table(args) -> int:
+    from harness.config.load import load_experiment
+    from harness.outputs.tables import write_tables
+
+    if not args.results.is_dir():
+        raise HarnessError(f"{args.results}: no such results folder")
+    resolved = args.results / "config.resolved.yaml"
+    cfg = load_experiment(resolved) if resolved.exists() else None
+    table = write_tables(args.results, cfg, plot=not args.no_plot)
+    print(table["markdown"])
+    return 0
+
+
+def cmd_calibrate(args) -> int:
+    from harness.config.load import load_experiment
+    from harness.sim.calibration import friction_offsets
+
+    cfg = load_experiment(args.config, args.overrides)
+    offsets = friction_offsets(cfg, _cache_dir(args))
+    print(f"lateral friction offset: {offsets['lateral']:+.5f} rad ({offsets['source']['lateral']})")
+    print(f"dorsal  friction offset: {offsets['dorsal']:+.5f} rad ({offsets['source']['dorsal']})")
+    if offsets.get("calibration"):
+        print(f"flat-ground NC velocity during calibration: {offsets['calibration']['flat_velocity_bl_per_min']:.2f} BL/min")
+    return 0
+
+
+COMMANDS = {
+    "run": cmd_run,
+    "validate": cmd_validate,
+    "preview": cmd_preview,
+    "render": cmd_render,
+    "table": cmd_table,
+    "calibrate": cmd_calibrate,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.debug else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s" if args.debug else "%(message)s",
+        stream=sys.stderr,
+    )
+    if not args.debug:
+        logging.getLogger("trimesh").setLevel(logging.WARNING)
+        logging.getLogger("matplotlib").setLevel(logging.WARNING)
+    try:
+        return COMMANDS[args.command](args)
+    except HarnessError as exc:
+        if args.debug:
+            raise
+        print(f"harness: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except BrokenPipeError:  # output piped into e.g. `head`
+        return 0
+    except KeyboardInterrupt:
+        print("harness: interrupted; finished trials are kept, rerun to resume", file=sys.stderr)
+        return 130
+    except Exception as exc:  # an internal error: still one line unless --debug
+        if args.debug:
+            raise
+        print(f"harness: internal error: {exc.__class__.__name__}: {exc} (rerun with --debug for a traceback)", file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,380 @@
+"""Typed experiment configuration: every default, its meaning and its unit, in one place.
+
+YAML files are only the serialized form of these models. Every model forbids unknown keys and
+validates ranges at load, so a typo in a config fails in seconds with the file and field named.
+Units are in the field names where it helps (`_m`, `_s`, `_rad`, `_hz`, `_nm`) and in each
+description.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Optional, Union
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+CONTROLLER_NAMES = ("NC", "PDC", "NDC", "DS")
+ControllerName = Literal["NC", "PDC", "NDC", "DS"]
+
+
+class Strict(BaseModel):
+    """Base of every config section: unknown keys and loose types are errors."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, validate_default=True)
+
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+
+# ----------------------------------------------------------------------------------- snake ---
+class SkinConfig(Strict):
+    """Friction model of the robot's skin, applied to every link.
+
+    Link frames have x along the body (head to tail), y and z across it. PyBullet's
+    anisotropic friction scales the friction coefficient along each local axis; the skin's
+    coefficients map as: x -> friction * along_ratio, y and z -> friction. Bullet combines two
+    bodies' coefficients by multiplication, so skin 0.9 on ground 1.0 gives 0.9.
+    """
+
+    friction: float = Field(0.9, gt=0, le=5, description="lateral friction coefficient across the body [-]")
+    along_ratio: float = Field(
+        0.3, gt=0, le=1, description="friction along the body axis divided by friction across it [-]"
+    )
+    rolling_friction: float = Field(0.0, ge=0, le=1, description="rolling friction coefficient [m]")
+    spinning_friction: float = Field(0.001, ge=0, le=1, description="spinning (torsional) friction coefficient [m]")
+    restitution: float = Field(0.0, ge=0, le=1, description="coefficient of restitution [-]")
+
+
+class ActuatorConfig(Strict):
+    """Low-level joint servo: PyBullet's implicit position motor, torque and speed limited.
+
+    The motor solves `tau = kp * (q_set - q) / dt_ish + kd * (0 - qdot)` inside the constraint
+    solver (implicit, stable), clamped at the snake's torque limit. It stands for the robot's
+    embedded PID on the series-elastic joint.
+    """
+
+    position_gain: float = Field(0.3, gt=0, le=1, description="PyBullet positionGain (ERP-like, per step) [-]")
+    velocity_gain: float = Field(1.0, ge=0, le=10, description="PyBullet velocityGain [-]")
+
+
+class SensorConfig(Strict):
+    """Joint torque sensing: what the series-elastic element reads, and its imperfections."""
+
+    noise_std_nm: float = Field(0.05, ge=0, description="white noise on each torque reading, std [N m]")
+    bias_std_nm: float = Field(0.0, ge=0, description="per-joint constant bias drawn once per trial, std [N m]")
+    filter_time_constant_s: float = Field(
+        0.05, ge=0, description="first-order low-pass on tau_ext (0 = off) [s]"
+    )
+
+
+class SnakeConfig(Strict):
+    """The SEA snake: 16 identical modules, alternating joint axes (defaults: CMU SEA snake).
+
+    Joint k (0-based from the head) sits between link k and link k+1. Even k are lateral joints
+    (yaw axis, local z, when the robot lies flat); odd k are dorsal joints (pitch axis, local y).
+    In the paper's 1-based numbering the lateral joints are the odd ones.
+    """
+
+    modules: int = Field(16, ge=2, le=64, description="number of actuated modules (= joints) [-]")
+    module_length_m: float = Field(0.0639, gt=0, le=1, description="joint-to-joint spacing of one module [m]")
+    diameter_m: float = Field(0.051, gt=0, le=1, description="module diameter [m]")
+    module_mass_kg: float = Field(0.205, gt=0, le=100, description="mass of one module [kg]")
+    end_cap_length_m: float = Field(0.0738, ge=0, le=1, description="length of the head and of the tail piece [m]")
+    end_cap_mass_kg: float = Field(0.19, ge=0, le=100, description="mass of the head and of the tail piece [kg]")
+    joint_limit_rad: float = Field(math.pi / 2, gt=0, le=math.pi, description="joint range is +- this [rad]")
+    torque_limit_nm: float = Field(7.0, gt=0, le=1000, description="joint torque limit [N m]")
+    speed_limit_rad_s: float = Field(2.2, gt=0, le=100, description="joint speed limit [rad/s]")
+    joint_damping: float = Field(0.1, ge=0, le=100, description="viscous joint damping [N m s/rad]")
+    collision: Literal["capsule", "cylinder"] = Field("capsule", description="link collision shape")
+    self_collision: bool = Field(True, description="collide non-adjacent modules with each other")
+    skin: SkinConfig = Field(default_factory=SkinConfig, description="skin friction model")
+    actuator: ActuatorConfig = Field(default_factory=ActuatorConfig, description="joint servo")
+    sensor: SensorConfig = Field(default_factory=SensorConfig, description="torque sensing")
+
+    @property
+    def length_m(self) -> float:
+        """Whole robot length, head and tail pieces included [m]: the 'body length' unit."""
+        return self.modules * self.module_length_m + 2 * self.end_cap_length_m
+
+    @property
+    def mass_kg(self) -> float:
+        return self.modules * self.module_mass_kg + 2 * self.end_cap_mass_kg
+
+
+# ------------------------------------------------------------------------------ controller ---
+class PlaneConfig(Strict):
+    """Shape-based compliance in one plane (lateral or dorsal): gait, windows, admittance, DS.
+
+    Body coordinate s runs from 0 at the robot's first joint (head) to 1 at its last (tail);
+    joint k of N sits at s = k / (N - 1), whichever plane it belongs to.
+    theta(s, t) = offset + A(s, t) * sin(eta * s - omega * t + phase).
+    """
+
+    enabled: bool = Field(True, description="False holds this plane's joints straight")
+    nominal_amplitude_rad: float = Field(math.pi / 5, ge=0, le=math.pi / 2, description="A0 of every window [rad]")
+    offset_rad: float = Field(0.0, ge=-math.pi / 2, le=math.pi / 2, description="kappa, angular offset [rad]")
+    spatial_frequency: float = Field(
+        3 * math.pi, gt=0, le=100, description="eta, per unit s (3 pi = 1.5 waves on the body) [rad]"
+    )
+    temporal_frequency_rad_s: float = Field(2.0, ge=0, le=50, description="omega [rad/s]")
+    phase_rad: float = Field(0.0, description="phase of this plane's wave [rad]")
+    windows: int = Field(3, ge=1, le=32, description="activation windows on the body at a time [-]")
+    window_slope: float = Field(150.0, gt=0, description="m, slope of the window sigmoids [1/unit s]")
+    window_travel: bool = Field(True, description="windows travel tailward at the wave speed omega/eta")
+    mass: float = Field(0.5, gt=0, description="M of the amplitude admittance [N m s^2/rad]")
+    damping: float = Field(4.0, ge=0, description="B of the amplitude admittance [N m s/rad]")
+    stiffness: float = Field(6.0, ge=0, description="K of the amplitude admittance [N m/rad]")
+    max_amplitude_rad: float = Field(math.pi / 2, gt=0, le=math.pi, description="|A_d| is clamped to this [rad]")
+    absition_thresholds_rad_s: Optional[list[float]] = Field(
+        None,
+        min_length=2,
+        max_length=2,
+        description="[lower, upper] DS thresholds on the absition [rad s]; null = [-2 A0, +2 A0]",
+    )
+    friction_offset_rad: Optional[float] = Field(
+        None, description="absition friction offset [rad]; null = calibrate on flat ground with NC"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> "PlaneConfig":
+        if self.absition_thresholds_rad_s is not None:
+            lower, upper = self.absition_thresholds_rad_s
+            if not lower < 0 < upper:
+                raise ValueError(
+                    f"absition_thresholds_rad_s: need lower < 0 < upper (got [{lower}, {upper}])"
+                )
+        return self
+
+    def thresholds(self) -> tuple[float, float]:
+        """(lower, upper) absition thresholds [rad s]."""
+        if self.absition_thresholds_rad_s is not None:
+            lower, upper = self.absition_thresholds_rad_s
+            return float(lower), float(upper)
+        return -2.0 * self.nominal_amplitude_rad, 2.0 * self.nominal_amplitude_rad
+
+
+class DorsalPlaneConfig(PlaneConfig):
+    """The dorsal (pitch) plane: as PlaneConfig, with A0 = 0 and explicit thresholds.
+
+    A0 = 0 in the rock pile, so the paper's +-2 A0 thresholds collapse to zero. The default
+    +-0.4 rad s is twice the dorsal amplitude (0.2 rad) at which a half wave (1/3 of the body,
+    wavelength lambda = 2/3 body = 0.78 m) lifts by about one body radius:
+    0.2 rad * lambda / (2 pi) = 0.2 * 0.124 m = 0.025 m. It mirrors the lateral rule (2 x a
+    reference amplitude) with a reference amplitude set by the robot's own size.
+
+    The dorsal admittance is stiffer and more damped than the lateral one (K 20 vs 6, B 10 vs 4):
+    on flat ground the lateral undulation itself loads the pitch joints (about 0.3-1.3 N m), and
+    with the lateral gains the dorsal amplitude then wobbled by ~0.01 rad at the gait frequency,
+    enough to shift the robot's weight between links on rigid ground and cut NC's flat-ground
+    progress from 0.68 to 0.20 body lengths in 20 s. With K 20, B 10 it stays within ~0.001 rad
+    there (0.66 body lengths), and a 2 N m push on a window still bends it by 0.1 rad.
+    """
+
+    nominal_amplitude_rad: float = Field(0.0, ge=0, le=math.pi / 2, description="A0 of every window [rad]")
+    damping: float = Field(10.0, ge=0, description="B of the amplitude admittance [N m s/rad]")
+    stiffness: float = Field(20.0, ge=0, description="K of the amplitude admittance [N m/rad]")
+    absition_thresholds_rad_s: Optional[list[float]] = Field(
+        [-0.4, 0.4],
+        min_length=2,
+        max_length=2,
+        description="[lower, upper] DS thresholds on the absition [rad s]; null = [-2 A0, +2 A0]",
+    )
+
+
+class CalibrationConfig(Strict):
+    """Friction-offset calibration: NC on flat ground, mean of A_d - A0 after a transient."""
+
+    duration_s: float = Field(20.0, gt=0, le=600, description="simulated time on flat ground [s]")
+    transient_s: float = Field(6.0, ge=0, description="initial time left out of the mean [s]")
+    ground_friction: float = Field(1.0, gt=0, le=5, description="friction of the calibration ground [-]")
+
+    @model_validator(mode="after")
+    def _check(self) -> "CalibrationConfig":
+        if self.transient_s >= self.duration_s:
+            raise ValueError(
+                f"transient_s: must be < duration_s (got {self.transient_s} >= {self.duration_s})"
+            )
+        return self
+
+
+class ControllerConfig(Strict):
+    """The two-plane controller. Variants (NC, PDC, NDC, DS) differ only by their filter."""
+
+    lateral: PlaneConfig = Field(default_factory=PlaneConfig, description="lateral (yaw) plane")
+    dorsal: DorsalPlaneConfig = Field(default_factory=DorsalPlaneConfig, description="dorsal (pitch) plane")
+    calibration: CalibrationConfig = Field(default_factory=CalibrationConfig, description="offset calibration")
+
+
+# ----------------------------------------------------------------------------------- world ---
+class StartRegion(Strict):
+    """Axis-aligned rectangle where initial positions of the robot's center are drawn."""
+
+    center_m: list[float] = Field([0.0, 0.0], min_length=2, max_length=2, description="[x, y] [m]")
+    size_m: list[float] = Field([0.5, 0.5], min_length=2, max_length=2, description="[x, y] extent [m]")
+
+    @model_validator(mode="after")
+    def _check(self) -> "StartRegion":
+        if min(self.size_m) < 0:
+            raise ValueError(f"size_m: must be >= 0 (got {self.size_m})")
+        return self
+
+
+class WorldBase(Strict):
+    seed: Optional[int] = Field(None, ge=0, description="pins the world's seed; null = derived from the master seed")
+    ground_friction: float = Field(1.0, gt=0, le=5, description="friction of the ground plane [-]")
+    start_region: StartRegion = Field(default_factory=StartRegion, description="where poses are drawn")
+    extent_m: float = Field(10.0, gt=0, description="robot farther than this from the origin = out of the world [m]")
+
+
+class FlatWorld(WorldBase):
+    """Flat ground only."""
+
+    type: Literal["flat"] = "flat"
+
+
+class PegArrayWorld(WorldBase):
+    """The paper's planar environment: vertical cylinders at random positions."""
+
+    type: Literal["peg_array"] = "peg_array"
+    region_m: list[float] = Field([3.0, 3.0], min_length=2, max_length=2, description="[x, y] size of the array [m]")
+    density_per_m2: float = Field(4.0, ge=0, description="pegs per square metre [1/m^2]")
+    diameter_m: float = Field(0.05, gt=0, le=1, description="peg diameter [m]")
+    height_m: float = Field(0.15, gt=0, le=5, description="peg height [m]")
+    min_spacing_m: float = Field(0.3, gt=0, description="minimum centre-to-centre distance [m]")
+    friction: float = Field(0.5, gt=0, le=5, description="peg friction coefficient [-]")
+    max_attempts: int = Field(20000, ge=1, description="rejection-sampling attempts before giving up [-]")
+
+    @model_validator(mode="after")
+    def _check(self) -> "PegArrayWorld":
+        if min(self.region_m) <= 0:
+            raise ValueError(f"region_m: must be > 0 (got {self.region_m})")
+        if self.min_spacing_m <= self.diameter_m:
+            raise ValueError(
+                f"min_spacing_m: must exceed diameter_m (got {self.min_spacing_m} <= {self.diameter_m})"
+            )
+        return self
+
+
+class RockPileWorld(WorldBase):
+    """The paper's 3D environment: a settled pile of random convex rocks."""
+
+    type: Literal["rock_pile"] = "rock_pile"
+    rocks: int = Field(60, ge=1, le=2000, description="number of rocks [-]")
+    region_m: list[float] = Field([2.5, 2.5], min_length=2, max_length=2, description="[x, y] drop region [m]")
+    radius_m: list[float] = Field(
+        [0.05, 0.12], min_length=2, max_length=2, description="[min, max] rock radius, log-uniform [m]"
+    )
+    irregularity: float = Field(0.2, ge=0, lt=1, description="vertex displacement, fraction of radius [-]")
+    squash: list[float] = Field(
+        [0.5, 1.0], min_length=2, max_length=2, description="[min, max] axis scale factor of the squashes [-]"
+    )
+    subdivisions: int = Field(2, ge=1, le=4, description="icosphere subdivisions of the rock template [-]")
+    density_kg_m3: float = Field(2600.0, gt=0, description="rock density [kg/m^3]")
+    friction: float = Field(0.8, gt=0, le=5, description="rock friction coefficient [-]")
+    layers: float = Field(1.0, gt=0, description="drop heights spread over this many rock diameters [-]")
+    settle_speed_m_s: float = Field(0.01, gt=0, description="at rest when every rock is slower than this [m/s]")
+    settle_time_cap_s: float = Field(20.0, gt=0, description="give up settling after this [s]")
+    freeze: bool = Field(True, description="settled rocks become static (mass 0)")
+
+    @model_validator(mode="after")
+    def _check(self) -> "RockPileWorld":
+        if min(self.region_m) <= 0:
+            raise ValueError(f"region_m: must be > 0 (got {self.region_m})")
+        lo, hi = self.radius_m
+        if not 0 < lo <= hi:
+            raise ValueError(f"radius_m: need 0 < min <= max (got [{lo}, {hi}])")
+        lo, hi = self.squash
+        if not 0 < lo <= hi <= 1:
+            raise ValueError(f"squash: need 0 < min <= max <= 1 (got [{lo}, {hi}])")
+        return self
+
+
+WorldConfig = Annotated[Union[FlatWorld, PegArrayWorld, RockPileWorld], Field(discriminator="type")]
+
+
+# ----------------------------------------------------------------------------------- trial ---
+class TrialConfig(Strict):
+    """How many trials, how long, at which rates, and what makes repeats differ."""
+
+    duration_s: float = Field(120.0, gt=0, le=3600, description="simulated duration of a trial [s]")
+    poses: int = Field(5, ge=1, le=1000, description="initial poses per experiment [-]")
+    repeats: int = Field(4, ge=1, le=1000, description="trials per pose and controller [-]")
+    physics_rate_hz: float = Field(240.0, ge=60, le=2000, description="physics step rate [Hz]")
+    control_rate_hz: float = Field(60.0, gt=0, le=1000, description="controller rate (divides physics rate) [Hz]")
+    settle_s: float = Field(1.0, ge=0, le=30, description="robot settles in its start shape before the clock [s]")
+    pose_jitter_m: float = Field(0.01, ge=0, le=1, description="per-repeat jitter of the start position, std [m]")
+    pose_jitter_rad: float = Field(0.02, ge=0, le=1, description="per-repeat jitter of the start heading, std [rad]")
+    max_link_speed_m_s: float = Field(5.0, gt=0, description="a link faster than this = unstable trial [m/s]")
+    wall_time_limit_s: float = Field(3600.0, gt=0, description="a trial taking longer (wall clock) fails [s]")
+
+    @model_validator(mode="after")
+    def _check(self) -> "TrialConfig":
+        ratio = self.physics_rate_hz / self.control_rate_hz
+        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(
+                "control_rate_hz: must divide physics_rate_hz "
+                f"(got {self.physics_rate_hz} / {self.control_rate_hz} = {ratio:g})"
+            )
+        return self
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.physics_rate_hz / self.control_rate_hz))
+
+
+class CameraConfig(Strict):
+    """A camera that follows the robot's geometric centre, low-pass filtered."""
+
+    distance_m: float = Field(1.6, gt=0, le=50, description="camera distance to the target [m]")
+    yaw_deg: float = Field(30.0, ge=-360, le=360, description="camera yaw [deg]")
+    pitch_deg: float = Field(-50.0, ge=-89.9, le=89.9, description="camera pitch [deg]")
+    fov_deg: float = Field(60.0, gt=1, lt=179, description="vertical field of view [deg]")
+    smoothing_s: float = Field(1.0, ge=0, description="time constant of the target's low-pass (0 = rigid) [s]")
+    overview: bool = Field(False, description="use a fixed overview camera on the world's centre instead")
+    overview_distance_m: float = Field(
+        4.0, gt=0, le=100, description="distance of the overview camera to the world's centre [m]"
+    )
+
+
+class VideoConfig(Strict):
+    """Off-screen video of trials."""
+
+    enabled: bool = Field(True, description="record video at all")
+    which: Literal["all", "first_repeat"] = Field("first_repeat", description="trials that get video")
+    width: int = Field(320, ge=16, le=3840, description="frame width [px]")
+    height: int = Field(240, ge=16, le=2160, description="frame height [px]")
+    fps: float = Field(10.0, gt=0, le=120, description="frames per simulated second [1/s]")
+    format: Literal["mp4", "webm", "png"] = Field("mp4", description="mp4 (mp4v), webm (VP8) or png frames")
+    renderer: Literal["tiny", "egl"] = Field("tiny", description="CPU TinyRenderer or the EGL plugin")
+    overlay: bool = Field(True, description="draw time, controller, window modes and displacement")
+    camera: CameraConfig = Field(default_factory=CameraConfig, description="camera")
+
+
+# ------------------------------------------------------------------------------ experiment ---
+class ExperimentConfig(Strict):
+    """One experiment: a world, a snake, the controller variants and the trial design."""
+
+    name: Optional[str] = Field(None, pattern=r"^[A-Za-z0-9_.-]+$", description="results folder name; null = config file stem")
+    seed: int = Field(0, ge=0, description="master seed; every random choice derives from it")
+    controllers: list[ControllerName] = Field(
+        ["NC", "NDC", "PDC", "DS"], min_length=1, description="controller variants to compare"
+    )
+    world: WorldConfig = Field(default_factory=FlatWorld, description="world (world.file names a world YAML)")
+    snake: SnakeConfig = Field(default_factory=SnakeConfig, description="robot")
+    controller: ControllerConfig = Field(default_factory=ControllerConfig, description="controller parameters")
+    trial: TrialConfig = Field(default_factory=TrialConfig, description="trial design")
+    video: VideoConfig = Field(default_factory=VideoConfig, description="video")
+
+    @model_validator(mode="after")
+    def _check(self) -> "ExperimentConfig":
+        if len(set(self.controllers)) != len(self.controllers):
+            raise ValueError(f"controllers: duplicate names (got {self.controllers})")
+        if "DS" in self.controllers:
+            for plane_name in ("lateral", "dorsal"):
+                plane: PlaneConfig = getattr(self.controller, plane_name)
+                if plane.enabled and plane.absition_thresholds_rad_s is None and plane.nominal_amplitude_rad == 0:
+                    raise ValueError(
+                        f"controller.{plane_name}.absition_thresholds_rad_s: must be given when "
+                        "nominal_amplitude_rad is 0 and DS is used (+-2 A0 collapses to 0)"
+                    )
+        return self

@@ -1,0 +1,92 @@
+"""Plots to set beside the paper's: Fig. 5 (velocity per pose and controller) and Fig. 6
+(absitions of every window in both planes over time, thresholds, mode periods shaded)."""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+
+from harness.outputs.records import atomic_write_bytes
+
+MODE_COLOURS = {1: "#2ca02c", 2: "#d62728"}  # PDC green, NDC red (NC unshaded)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> None:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def velocity_plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
+    """Paper Fig. 5: per controller, a black bar per pose (mean of its repeats) and a red bar for
+    the mean over all trials with the standard deviation as error bar."""
+    plt = _pyplot()
+    poses = summary["poses"]
+    names = list(summary["controllers"])
+    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(names) * (len(poses) + 1) / 6, 3.4))
+    width = 0.8 / (len(poses) + 1)
+    for i, name in enumerate(names):
+        s = summary["controllers"][name]
+        for j, p in enumerate(poses):
+            ax.bar(i + (j - len(poses) / 2) * width, s["per_pose"][p], width * 0.9, color="black")
+        ax.bar(
+            i + (len(poses) / 2) * width, s["mean"], width * 0.9, color="#d62728",
+            yerr=s["std"] if math.isfinite(s["std"]) else None, capsize=3,
+        )  # fmt: skip
+    ax.set_xticks(range(len(names)), names)
+    ax.set_ylabel("velocity [body lengths / min]")
+    ax.set_title(f"{title}: black = mean per pose, red = all trials (+- std)", fontsize=9)
+    ax.axhline(0, color="grey", lw=0.5)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+
+
+def _shade_modes(ax, t: np.ndarray, mode: np.ndarray) -> None:
+    """Shade the time spans during which any window of the plane is in PDC or NDC."""
+    for code, colour in MODE_COLOURS.items():
+        active = (mode == code).any(axis=1)
+        if not active.any():
+            continue
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], active.astype(int), [0]])))
+        for start, stop in zip(edges[::2], edges[1::2]):
+            ax.axvspan(t[start], t[min(stop, len(t) - 1)], color=colour, alpha=0.15, lw=0)
+
+
+def absition_plot(ts: dict, cfg, controller: str, path: Path, title: str = "") -> None:
+    """Paper Fig. 6: absition of each window (followed by id) in the dorsal and lateral plane."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    t = ts["t"]
+    for ax, plane in zip(axes, ("dorsal", "lateral")):
+        plane_cfg = getattr(cfg.controller, plane)
+        ids, absition, mode = ts[f"{plane}_window_id"], ts[f"{plane}_absition"], ts[f"{plane}_mode"]
+        for wid in np.unique(ids[ids >= 0]):
+            rows, cols = np.nonzero(ids == wid)
+            series = np.full(len(t), np.nan)
+            series[rows] = absition[rows, cols]
+            ax.plot(t, series, lw=0.8, color=f"C{int(wid) % 10}")
+        if plane_cfg.enabled and (plane_cfg.absition_thresholds_rad_s is not None or plane_cfg.nominal_amplitude_rad > 0):
+            lower, upper = plane_cfg.thresholds()
+            for value in (lower, upper):
+                ax.axhline(value, color="black", ls="-.", lw=0.8)
+        _shade_modes(ax, t, mode)
+        ax.set_ylabel(f"{plane} absition [rad s]")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title(f"{title} ({controller}); shaded: PDC green, NDC red; one colour per window", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)

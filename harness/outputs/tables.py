@@ -1,0 +1,193 @@
+"""Results tables: `trials.csv` (one row per trial) and the paper's Fig. 5 as `summary.csv/.md`.
+
+The summary is computed from `trials.csv` alone, so committed tables can be regenerated from a
+committed `trials.csv` without the trial folders (`harness table DIR`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+
+from harness.outputs.records import atomic_write_text, read_json
+
+TRIAL_COLUMNS = [
+    "trial_id", "world", "world_seed", "controller", "pose", "repeat", "duration_s",
+    "displacement_m", "velocity_bl_per_min", "path_length_m", "status", "reason", "wall_s",
+    "real_time_factor", "lateral_frac_nc", "lateral_frac_pdc", "lateral_frac_ndc", "lateral_switches",
+    "dorsal_frac_nc", "dorsal_frac_pdc", "dorsal_frac_ndc", "dorsal_switches",
+    "friction_offset_lateral_rad", "friction_offset_dorsal_rad", "video_file", "video_frames", "video_status",
+    "config_hash",
+]  # fmt: skip
+CONTROLLER_ORDER = ["NC", "NDC", "PDC", "DS"]
+
+
+def row_from_record(record: dict) -> dict:
+    metrics = record.get("metrics") or {}
+    video = record.get("video") or {}
+    offsets = record.get("friction_offset_rad") or {}
+    row = {
+        "trial_id": record["trial_id"],
+        "world": record.get("world"),
+        "world_seed": record.get("world_seed"),
+        "controller": record["controller"],
+        "pose": record["pose"],
+        "repeat": record["repeat"],
+        "duration_s": metrics.get("sim_s"),
+        "status": record.get("status"),
+        "reason": record.get("reason") or "",
+        "friction_offset_lateral_rad": offsets.get("lateral"),
+        "friction_offset_dorsal_rad": offsets.get("dorsal"),
+        "video_file": video.get("file") or "",
+        "video_frames": video.get("frames", ""),
+        "video_status": video.get("status", ""),
+        "config_hash": record.get("config_hash"),
+    }
+    for key in TRIAL_COLUMNS:
+        if key not in row:
+            row[key] = metrics.get(key, "")
+    return row
+
+
+def collect_records(out_dir: Path, trial_ids: set[str] | None = None) -> list[dict]:
+    records = []
+    for path in sorted((out_dir / "trials").glob("*/trial.json")):
+        record = read_json(path)
+        if record is None or "trial_id" not in record:
+            continue
+        if trial_ids is not None and record["trial_id"] not in trial_ids:
+            continue
+        records.append(record)
+    return records
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    return str(value)
+
+
+def trials_csv_text(rows: list[dict]) -> str:
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=TRIAL_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: _fmt(row.get(k)) for k in TRIAL_COLUMNS})
+    return buffer.getvalue()
+
+
+def read_trials_csv(path: Path) -> list[dict]:
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        row["pose"] = int(row["pose"])
+        row["repeat"] = int(row["repeat"])
+        for key in ("velocity_bl_per_min", "displacement_m", "duration_s"):
+            row[key] = float(row[key]) if row.get(key) not in (None, "") else math.nan
+    return rows
+
+
+def _controllers(rows: list[dict]) -> list[str]:
+    present = {r["controller"] for r in rows}
+    return [c for c in CONTROLLER_ORDER if c in present] + sorted(present - set(CONTROLLER_ORDER))
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Fig. 5 as numbers: per controller, mean velocity per pose, mean and std over trials."""
+    poses = sorted({r["pose"] for r in rows})
+    summary = {"poses": poses, "controllers": {}}
+    for name in _controllers(rows):
+        mine = [r for r in rows if r["controller"] == name]
+        ok = [r for r in mine if r["status"] == "ok"]
+        vel = np.array([float(r["velocity_bl_per_min"]) for r in ok])
+        per_pose = {}
+        for p in poses:
+            v = [float(r["velocity_bl_per_min"]) for r in ok if r["pose"] == p]
+            per_pose[p] = float(np.mean(v)) if v else math.nan
+        pose_means = np.array([v for v in per_pose.values() if math.isfinite(v)])
+        summary["controllers"][name] = {
+            "per_pose": per_pose,
+            "mean": float(vel.mean()) if vel.size else math.nan,
+            "std": float(vel.std(ddof=1)) if vel.size > 1 else math.nan,
+            "pose_spread": float(pose_means.std(ddof=1)) if pose_means.size > 1 else math.nan,
+            "worst_pose": float(pose_means.min()) if pose_means.size else math.nan,
+            "best_pose": float(pose_means.max()) if pose_means.size else math.nan,
+            "n_ok": len(ok),
+            "n_failed": len(mine) - len(ok),
+        }
+    return summary
+
+
+def _num(v: float) -> str:
+    return f"{v:.2f}" if math.isfinite(v) else "n/a"
+
+
+def summary_csv_text(summary: dict) -> str:
+    poses = summary["poses"]
+    header = ["controller"] + [f"pose_{p}" for p in poses] + ["mean", "std", "pose_spread", "worst_pose", "best_pose", "n_ok", "n_failed"]
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    for name, s in summary["controllers"].items():
+        writer.writerow(
+            [name] + [_fmt(s["per_pose"][p]) for p in poses]
+            + [_fmt(s[k]) for k in ("mean", "std", "pose_spread", "worst_pose", "best_pose", "n_ok", "n_failed")]
+        )
+    return buffer.getvalue()
+
+
+def summary_markdown(summary: dict, title: str) -> str:
+    poses = summary["poses"]
+    lines = [
+        f"### {title}: velocity of the geometric centre [body lengths / min]",
+        "",
+        "Mean over the repeats of each initial pose; mean and standard deviation over all trials; "
+        "pose spread = standard deviation of the pose means.",
+        "",
+        "| controller | " + " | ".join(f"pose {p}" for p in poses) + " | mean | std | pose spread | trials ok | failed |",
+        "|---|" + "---:|" * (len(poses) + 6),
+    ]
+    for name, s in summary["controllers"].items():
+        cells = [_num(s["per_pose"][p]) for p in poses] + [_num(s["mean"]), _num(s["std"]), _num(s["pose_spread"]), str(s["n_ok"]), str(s["n_failed"])]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
+    """(Re)write trials.csv from the trial records (or read it when there are none), then the
+    summary tables and the Fig. 5 plot. Returns {"markdown", "summary", "counts", "failed"}."""
+    out_dir = Path(out_dir)
+    trial_ids = None
+    if cfg is not None:
+        from harness.batch.runner import plan_trials
+
+        trial_ids = {s.trial_id for s in plan_trials(cfg, video=False)}
+    records = collect_records(out_dir, trial_ids) if (out_dir / "trials").is_dir() else []
+    csv_path = out_dir / "trials.csv"
+    if records:
+        rows = [row_from_record(r) for r in records]
+        rows.sort(key=lambda r: (r["pose"], r["repeat"], CONTROLLER_ORDER.index(r["controller"]) if r["controller"] in CONTROLLER_ORDER else 99))
+        atomic_write_text(csv_path, trials_csv_text(rows))
+    if not csv_path.exists():
+        from harness.errors import HarnessError
+
+        raise HarnessError(f"{out_dir}: no trial records (trials/*/trial.json) and no trials.csv")
+    rows = read_trials_csv(csv_path)
+    summary = summarize(rows)
+    title = cfg.name if cfg is not None and cfg.name else out_dir.name
+    markdown = summary_markdown(summary, title)
+    atomic_write_text(out_dir / "summary.csv", summary_csv_text(summary))
+    atomic_write_text(out_dir / "summary.md", markdown)
+    if plot:
+        from harness.outputs.plots import velocity_plot
+
+        velocity_plot(rows, summary, out_dir / "fig5_velocity.png", title)
+    failed = [(r["trial_id"], r["reason"]) for r in rows if r["status"] != "ok"]
+    counts = {"in_table": len(rows), "ok": len(rows) - len(failed), "failed": len(failed)}
+    return {"markdown": markdown, "summary": summary, "counts": counts, "failed": failed}

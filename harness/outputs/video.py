@@ -1,0 +1,688 @@
+"""Video of a trial: frame schedule, streaming encoders, the in-trial recorder, and re-rendering.
+
+- `FrameSchedule`: frame k is due at simulated time t >= k / fps, the first at t = 0.
+- `open_frame_writer`: streams BGR frames to `mp4` (fourcc mp4v), `webm` (VP8) or `png` (a folder
+  of numbered frames), one frame at a time; nothing holds the whole video in memory.
+- `VideoRecorder`: used by the trial loop. Each `capture` renders, draws the overlay, encodes,
+  and records the state needed to re-render the frame (poses, camera target, overlay values).
+  Rendering and encoding errors never escape: the video is marked failed, rendering stops, and
+  recording goes on. `close` writes the records to `frames.npz` (atomically) and finalises.
+- `render_trial`: re-renders a finished trial from its `frames.npz` without re-simulating.
+
+Records in `frames.npz` (n frames; S_lat, S_dor window slots; J joints; K obstacles):
+    t (n,) [s], centroid (n, 3) [m], camera_target (n, 3) [m] (after smoothing),
+    base_position (n, 3) [m], base_orientation (n, 4) (x, y, z, w), joint_angles (n, J) [rad],
+    displacement_m (n,) [m], lateral_modes (n, S_lat), dorsal_modes (n, S_dor) (int8 mode codes,
+    -1 = empty slot), and, when obstacles were recorded, obstacle_ids (K,) and
+    obstacle_poses (n, K, 7) (position [m] + quaternion; NaN where a frame did not record them).
+    Metadata: controller, renderer, width, height, fps, camera (JSON of the CameraConfig),
+    overview_target (3,) [m].
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import queue
+import tempfile
+import threading
+import time
+import weakref
+from pathlib import Path
+from typing import Any, Protocol, Sequence
+
+import cv2
+import numpy as np
+from pydantic import ValidationError
+
+from harness.config.load import format_validation_error, load_experiment
+from harness.config.schema import CameraConfig, VideoConfig
+from harness.errors import HarnessError
+from harness.outputs.render import FollowCamera, FrameRenderer, draw_overlay, prepare_renderer, smooth_targets
+from harness.robot.snake import Snake
+from harness.robot.urdf import write_snake_urdf
+from harness.sim.physics import new_client
+
+log = logging.getLogger(__name__)
+
+FORMAT_EXTENSIONS = {"mp4": ".mp4", "webm": ".webm", "png": ""}
+"""File suffix per format; png writes a folder."""
+FORMAT_FOURCC = {"mp4": "mp4v", "webm": "VP80"}
+RECORDS_FILE = "frames.npz"
+REQUIRED_RECORDS = (
+    "t", "centroid", "camera_target", "base_position", "base_orientation", "joint_angles",
+    "displacement_m", "lateral_modes", "dorsal_modes",
+)
+"""Arrays every `frames.npz` holds; the others (obstacles, metadata) are optional."""
+VIDEO_STEM = "video"
+RENDER_STEM = "render"
+SCHEDULE_TOLERANCE_S = 1e-6
+"""A frame due at k / fps is taken at t >= k / fps - this, absorbing float drift of t [s]."""
+PNG_COMPRESSION = 1
+"""zlib level of PNG frames (1 = fast) [-]."""
+
+
+class VideoError(HarnessError):
+    """A video cannot be written (encoder missing, folder not writable, ...)."""
+
+
+# -------------------------------------------------------------------------------- schedule ---
+class FrameSchedule:
+    """Frame k is due at simulated time t >= k / fps [s]; the first frame at t = 0.
+
+    After a frame is taken at t, the next due frame is the first k with k / fps > t, so a loop
+    coarser than the frame period takes one frame per step instead of falling behind.
+    """
+
+    def __init__(self, fps: float) -> None:
+        if fps <= 0:
+            raise ValueError(f"fps must be > 0 (got {fps})")
+        self.fps = float(fps)
+        self.next_index = 0
+
+    def due(self, t: float) -> bool:
+        return t >= self.next_index / self.fps - SCHEDULE_TOLERANCE_S
+
+    def advance(self, t: float) -> None:
+        """Mark the frame at t [s] as taken."""
+        passed = math.floor((t + SCHEDULE_TOLERANCE_S) * self.fps) + 1
+        self.next_index = max(self.next_index + 1, passed)
+
+
+def expected_frames(duration_s: float, fps: float) -> int:
+    """Frames a schedule takes over [0, duration_s] [s] sampled finely: floor(duration * fps) + 1."""
+    return int(math.floor(duration_s * fps + SCHEDULE_TOLERANCE_S * fps)) + 1
+
+
+# --------------------------------------------------------------------------------- writers ---
+class FrameWriter(Protocol):
+    path: Path
+    frames: int
+
+    def write(self, frame: np.ndarray) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def _make_dir(path: Path) -> None:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise VideoError(f"{path}: cannot create the video folder ({exc.__class__.__name__}: {exc})") from exc
+
+
+class CvVideoWriter:
+    """Streams (height, width, 3) BGR uint8 frames to an OpenCV VideoWriter."""
+
+    def __init__(self, path: Path, fourcc: str, fps: float, width: int, height: int) -> None:
+        self.path = path
+        self.frames = 0
+        self._size = (int(width), int(height))
+        _make_dir(path.parent)
+        self._writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*fourcc), float(fps), self._size)
+        if not self._writer.isOpened():
+            self._writer.release()
+            raise VideoError(
+                f"{path}: OpenCV cannot open a {fourcc!r} encoder at {width}x{height} "
+                f"(this OpenCV build lacks the codec, or the folder is not writable)"
+            )
+
+    def write(self, frame: np.ndarray) -> None:
+        if frame.shape[1::-1] != self._size:
+            raise VideoError(
+                f"{self.path}: frame is {frame.shape[1]}x{frame.shape[0]}, "
+                f"writer expects {self._size[0]}x{self._size[1]}"
+            )
+        self._writer.write(frame)
+        self.frames += 1
+
+    def close(self) -> None:
+        self._writer.release()
+
+
+class PngFolderWriter:
+    """Writes frame k as `<folder>/frame_<k:06d>.png`."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.frames = 0
+        _make_dir(path)
+        self._params = [cv2.IMWRITE_PNG_COMPRESSION, PNG_COMPRESSION]
+
+    def write(self, frame: np.ndarray) -> None:
+        name = self.path / f"frame_{self.frames:06d}.png"
+        if not cv2.imwrite(str(name), frame, self._params):
+            raise VideoError(f"{name}: cv2.imwrite failed")
+        self.frames += 1
+
+    def close(self) -> None:
+        return None
+
+
+def video_path(directory: Path, stem: str, fmt: str) -> Path:
+    """`directory/stem.mp4`, `directory/stem.webm`, or the folder `directory/stem` for png."""
+    if fmt not in FORMAT_EXTENSIONS:
+        raise VideoError(f"unknown video format {fmt!r} (expected one of {', '.join(FORMAT_EXTENSIONS)})")
+    return directory / f"{stem}{FORMAT_EXTENSIONS[fmt]}"
+
+
+def open_frame_writer(path: Path, fmt: str, fps: float, width: int, height: int) -> FrameWriter:
+    """A streaming writer for `fmt` ("mp4", "webm", "png") at fps [1/s], width x height [px]."""
+    if fmt == "png":
+        return PngFolderWriter(path)
+    if fmt in FORMAT_FOURCC:
+        return CvVideoWriter(path, FORMAT_FOURCC[fmt], fps, width, height)
+    raise VideoError(f"unknown video format {fmt!r} (expected one of {', '.join(FORMAT_EXTENSIONS)})")
+
+
+ENCODER_QUEUE_DEPTH = 3
+"""Frames buffered between the trial loop and the encoder thread [-]."""
+
+
+def _encode_loop(writer: FrameWriter, work: queue.Queue, free: queue.Queue, errors: list[BaseException]) -> None:
+    """Encoder thread: write queued buffers, hand them back, stop at None. Errors are collected."""
+    while True:
+        buffer = work.get()
+        if buffer is None:
+            return
+        if not errors:
+            try:
+                writer.write(buffer)
+            except Exception as exc:  # noqa: BLE001 - re-raised on the trial's thread
+                errors.append(exc)
+        free.put(buffer)
+
+
+class BackgroundWriter:
+    """Runs a FrameWriter on one worker thread, so encoding overlaps the simulation.
+
+    OpenCV releases the GIL while it encodes. Frames pass through a ring of `depth`
+    preallocated (height, width, 3) buffers: `acquire` returns a free one (waiting while all are
+    queued, which bounds memory), the caller draws into it, `submit` queues it. A worker error is
+    raised by the next `acquire`, `submit` or `close`. If the writer is dropped unclosed, its
+    thread is stopped when it is garbage collected.
+    """
+
+    def __init__(self, writer: FrameWriter, width: int, height: int, depth: int = ENCODER_QUEUE_DEPTH) -> None:
+        self.path = writer.path
+        self._writer = writer
+        self._work: queue.Queue = queue.Queue()
+        self._free: queue.Queue = queue.Queue()
+        for _ in range(max(1, depth)):
+            self._free.put(np.zeros((int(height), int(width), 3), dtype=np.uint8))
+        self._errors: list[BaseException] = []
+        self._thread = threading.Thread(
+            target=_encode_loop, args=(writer, self._work, self._free, self._errors),
+            name=f"video-encoder-{writer.path.name}", daemon=True,
+        )
+        self._thread.start()
+        self._stop = weakref.finalize(self, self._work.put, None)
+
+    @property
+    def frames(self) -> int:
+        """Frames encoded so far (exact after close)."""
+        return self._writer.frames
+
+    def _raise_pending(self) -> None:
+        if self._errors:
+            raise self._errors[0]
+
+    def acquire(self) -> np.ndarray:
+        self._raise_pending()
+        return self._free.get()
+
+    def release(self, buffer: np.ndarray) -> None:
+        """Give back a buffer from `acquire` without submitting it."""
+        self._free.put(buffer)
+
+    def submit(self, buffer: np.ndarray) -> None:
+        self._raise_pending()
+        self._work.put(buffer)
+
+    def close(self) -> None:
+        """Encode what is queued, stop the thread and finalise the writer."""
+        if self._stop.alive:
+            self._stop()
+            self._thread.join()
+            self._writer.close()
+        self._raise_pending()
+
+
+# ----------------------------------------------------------------------------- frame sink ---
+class _FrameSink:
+    """Render + overlay + encode (on the encoder thread), with failures latched, never raised."""
+
+    def __init__(self, client: Any, renderer: str, cfg: VideoConfig, path: Path, controller: str) -> None:
+        self.renderer = renderer
+        self.cfg = cfg
+        self.path = path
+        self.controller = controller
+        self.error: str | None = None
+        self.submitted = 0
+        self.seconds = 0.0
+        self._encoded = 0
+        self._writer: BackgroundWriter | None = None
+        self._frame_renderer: FrameRenderer | None = None
+        try:
+            self._frame_renderer = FrameRenderer(client, renderer, cfg.width, cfg.height)
+            writer = open_frame_writer(path, cfg.format, cfg.fps, cfg.width, cfg.height)
+            self._writer = BackgroundWriter(writer, cfg.width, cfg.height)
+        except Exception as exc:  # noqa: BLE001 - reported by result(), never raised
+            self.fail(exc)
+
+    @property
+    def frames(self) -> int:
+        """Frames encoded so far."""
+        return self._writer.frames if self._writer is not None else self._encoded
+
+    def fail(self, exc: BaseException) -> None:
+        if self.error is None:
+            self.error = f"{exc.__class__.__name__}: {exc}"
+            log.warning("video %s failed after %d frames: %s", self.path.name, self.submitted, self.error)
+
+    def emit(
+        self,
+        view: Sequence[float],
+        projection: Sequence[float],
+        t: float,
+        displacement_m: float,
+        lateral_modes: np.ndarray,
+        dorsal_modes: np.ndarray,
+    ) -> None:
+        """Render one frame, draw the overlay, queue it for encoding; no-op once failed."""
+        if self.error is not None or self._writer is None or self._frame_renderer is None:
+            return
+        start = time.perf_counter()
+        try:
+            buffer = self._writer.acquire()
+        except Exception as exc:  # noqa: BLE001 - latched, reported by result()
+            self.fail(exc)
+            return
+        try:
+            frame = self._frame_renderer.render(view, projection, out=buffer)
+            if self.cfg.overlay:
+                draw_overlay(frame, t, self.controller, displacement_m, lateral_modes, dorsal_modes)
+            self._writer.submit(frame)
+        except Exception as exc:  # noqa: BLE001
+            self._writer.release(buffer)
+            self.fail(exc)
+            return
+        self.submitted += 1
+        self.seconds += time.perf_counter() - start
+
+    def result(self, base: Path) -> dict:
+        """Finalise the encoder (once); the summary dict of `VideoRecorder.close`."""
+        if self._writer is not None:
+            try:
+                self._writer.close()
+            except Exception as exc:  # noqa: BLE001
+                self.fail(exc)
+            self._encoded = self._writer.frames
+            self._writer = None
+        exists = self.path.exists() and self._encoded > 0
+        return {
+            "status": "ok" if self.error is None else "failed",
+            "file": _relative(self.path, base) if exists else None,
+            "frames": self._encoded,
+            "error": self.error,
+            "renderer": self.renderer,
+            "ms_per_frame": round(1000.0 * self.seconds / self.submitted, 3) if self.submitted else None,
+        }
+
+
+def _relative(path: Path, base: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(base.resolve()))
+    except ValueError:
+        return str(path)
+
+
+# -------------------------------------------------------------------------------- records ---
+class _FrameRecords:
+    """Per-frame state for re-rendering, appended frame by frame (small arrays only)."""
+
+    def __init__(self) -> None:
+        self.rows: dict[str, list[np.ndarray]] = {key: [] for key in REQUIRED_RECORDS}
+        self.obstacle_ids: list[int] | None = None
+        self.obstacle_poses: list[np.ndarray | None] = []
+
+    def __len__(self) -> int:
+        return len(self.rows["t"])
+
+    def append(self, **values: np.ndarray) -> None:
+        for key, rows in self.rows.items():
+            rows.append(values[key])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+        for key, rows in self.rows.items():
+            if key.endswith("_modes"):
+                out[key] = _stack_padded(rows)
+            elif rows:
+                out[key] = np.stack([np.asarray(r, dtype=float) for r in rows])
+            else:
+                out[key] = np.zeros((0,))
+        if self.obstacle_ids is not None:
+            k = len(self.obstacle_ids)
+            poses = np.full((len(self), k, 7), np.nan)
+            for i, row in enumerate(self.obstacle_poses):
+                if row is not None and row.shape == (k, 7):
+                    poses[i] = row
+            out["obstacle_ids"] = np.asarray(self.obstacle_ids, dtype=np.int64)
+            out["obstacle_poses"] = poses
+        return out
+
+
+def _stack_padded(rows: list[np.ndarray]) -> np.ndarray:
+    width = max((len(r) for r in rows), default=0)
+    out = np.full((len(rows), width), -1, dtype=np.int8)
+    for i, row in enumerate(rows):
+        out[i, : len(row)] = row
+    return out
+
+
+def save_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """np.savez to a temporary file beside `path`, then os.replace onto it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+# ------------------------------------------------------------------------------- recorder ---
+class VideoRecorder:
+    """Records a trial's video while it runs (see the module docstring).
+
+    client: the trial's BulletClient; cfg: the video settings; trial_dir: where `video.<ext>`
+    and `frames.npz` go; renderer: the value `prepare_renderer` returned; controller: name shown
+    in the overlay; overview_target: (x, y, z) [m] the overview camera looks at.
+    """
+
+    def __init__(
+        self,
+        client: Any,
+        cfg: VideoConfig,
+        trial_dir: Path,
+        renderer: str,
+        controller: str,
+        overview_target: Sequence[float] = (0.0, 0.0, 0.0),
+    ) -> None:
+        self._client = client
+        self.cfg = cfg
+        self.trial_dir = Path(trial_dir)
+        self.renderer = renderer
+        self.controller = controller
+        self.overview_target = np.asarray(overview_target, dtype=float).reshape(3)
+        self._schedule = FrameSchedule(cfg.fps)
+        self._records = _FrameRecords()
+        self._records_error: str | None = None
+        self._result: dict | None = None
+        self._camera = FollowCamera(client, cfg.camera, cfg.width, cfg.height, self.overview_target)
+        try:
+            self.trial_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            log.warning("cannot create %s: %s", self.trial_dir, exc)
+        self._sink = _FrameSink(client, renderer, cfg, video_path(self.trial_dir, VIDEO_STEM, cfg.format), controller)
+
+    @property
+    def frames(self) -> int:
+        """Frames encoded so far."""
+        return self._sink.frames
+
+    def due(self, t: float) -> bool:
+        """True when a frame is due at simulated time t [s]."""
+        return self._schedule.due(t)
+
+    def capture(
+        self,
+        t: float,
+        snake: Snake,
+        centroid: np.ndarray,
+        displacement_m: float,
+        lateral_modes: np.ndarray,
+        dorsal_modes: np.ndarray,
+        obstacle_ids: Sequence[int] = (),
+        record_obstacles: bool = False,
+    ) -> None:
+        """Take the frame at simulated time t [s]. Never raises.
+
+        snake: the `Snake`; centroid (3,) [m]: the robot's geometric centre; displacement_m [m]:
+        displacement of the centre so far; lateral_modes / dorsal_modes (slots,): mode code per
+        window slot (0 NC, 1 PDC, 2 NDC, -1 empty); obstacle_ids with record_obstacles: loose
+        bodies whose poses are recorded for re-rendering.
+        """
+        self._schedule.advance(t)
+        lateral = np.asarray(lateral_modes, dtype=np.int8).ravel()
+        dorsal = np.asarray(dorsal_modes, dtype=np.int8).ravel()
+        try:
+            target = self._camera.follow(t, centroid)
+        except Exception as exc:  # noqa: BLE001
+            self._sink.fail(exc)
+            target = np.asarray(centroid, dtype=float).reshape(-1)[:3]
+        self._record(
+            t, snake, np.asarray(centroid, dtype=float), target, displacement_m, lateral, dorsal,
+            obstacle_ids, record_obstacles,
+        )
+        if self._sink.error is None:
+            try:
+                view = self._camera.view(target)
+            except Exception as exc:  # noqa: BLE001
+                self._sink.fail(exc)
+                return
+            self._sink.emit(view, self._camera.projection, t, displacement_m, lateral, dorsal)
+
+    def _record(
+        self,
+        t: float,
+        snake: Snake,
+        centroid: np.ndarray,
+        target: np.ndarray,
+        displacement_m: float,
+        lateral: np.ndarray,
+        dorsal: np.ndarray,
+        obstacle_ids: Sequence[int],
+        record_obstacles: bool,
+    ) -> None:
+        if self._records_error is not None:
+            return
+        c = self._client
+        try:
+            position, orientation = c.getBasePositionAndOrientation(snake.body_id)
+            states = c.getJointStates(snake.body_id, snake.joint_indices)
+            poses = None
+            if record_obstacles and len(obstacle_ids) > 0:
+                if self._records.obstacle_ids is None:
+                    self._records.obstacle_ids = [int(i) for i in obstacle_ids]
+                poses = np.empty((len(self._records.obstacle_ids), 7))
+                for i, body in enumerate(self._records.obstacle_ids):
+                    pos, orn = c.getBasePositionAndOrientation(body)
+                    poses[i, :3] = pos
+                    poses[i, 3:] = orn
+            self._records.append(
+                t=np.float64(t),
+                centroid=centroid,
+                camera_target=target,
+                base_position=np.asarray(position),
+                base_orientation=np.asarray(orientation),
+                joint_angles=np.fromiter((s[0] for s in states), float, len(states)),
+                displacement_m=np.float64(displacement_m),
+                lateral_modes=lateral,
+                dorsal_modes=dorsal,
+            )
+            self._records.obstacle_poses.append(poses)
+        except Exception as exc:  # noqa: BLE001 - the trial goes on without records
+            self._records_error = f"{exc.__class__.__name__}: {exc}"
+            log.warning("frame records stopped at t = %.3f s: %s", t, self._records_error)
+
+    def _metadata(self) -> dict[str, np.ndarray]:
+        return {
+            "controller": np.array(self.controller),
+            "renderer": np.array(self.renderer),
+            "width": np.array(self.cfg.width),
+            "height": np.array(self.cfg.height),
+            "fps": np.array(self.cfg.fps),
+            "camera": np.array(json.dumps(self.cfg.camera.model_dump(mode="json"))),
+            "overview_target": self.overview_target,
+        }
+
+    def close(self) -> dict:
+        """Write `frames.npz`, finalise the video and return its summary (idempotent, never raises).
+
+        {"status": "ok" | "failed", "file": video name relative to trial_dir (a partial video
+        if it failed after some frames) or None, "frames": frames encoded, "error": reason or
+        None, "renderer": renderer used, "ms_per_frame": mean wall time of render + overlay +
+        encode [ms], "records": "frames.npz" or None if it could not be written}.
+        """
+        if self._result is not None:
+            return self._result
+        records: str | None = None
+        if len(self._records) > 0:
+            try:
+                save_npz_atomic(self.trial_dir / RECORDS_FILE, {**self._records.arrays(), **self._metadata()})
+                records = RECORDS_FILE
+            except Exception as exc:  # noqa: BLE001
+                self._records_error = self._records_error or f"{exc.__class__.__name__}: {exc}"
+                log.warning("cannot write %s: %s", self.trial_dir / RECORDS_FILE, exc)
+        self._result = {**self._sink.result(self.trial_dir), "records": records}
+        return self._result
+
+
+# ------------------------------------------------------------------------------ re-render ---
+def load_frame_records(path: Path) -> dict[str, np.ndarray]:
+    """Arrays of a `frames.npz` (see the module docstring)."""
+    with np.load(path, allow_pickle=False) as data:
+        return {key: data[key] for key in data.files}
+
+
+def render_trial(
+    trial_dir: Path,
+    camera: CameraConfig | None = None,
+    size: tuple[int, int] | None = None,
+    out: Path | None = None,
+    fmt: str | None = None,
+) -> dict:
+    """Re-render a finished trial from its records, without re-simulating.
+
+    Reads `trial_dir/trial.json` (controller, world_seed), `trial_dir/frames.npz` and the
+    experiment's `config.resolved.yaml` two levels up; rebuilds the world and the snake in a new
+    client, poses them as recorded at every frame and draws the recorded overlay. camera:
+    default the experiment's video camera (then the recorded, smoothed targets are reused and the
+    content matches the original); size: (width, height) [px], default the config's; out: video
+    path, default `trial_dir/render.<ext>`; fmt: "mp4", "webm" or "png", default the config's
+    (or out's suffix). Returns the summary dict of `VideoRecorder.close` (file relative to
+    trial_dir when inside it). Missing inputs raise HarnessError; rendering errors are reported.
+    """
+    trial_dir = Path(trial_dir)
+    if not trial_dir.is_dir():
+        raise HarnessError(f"{trial_dir}: no such trial folder")
+    trial_json = trial_dir / "trial.json"
+    records_path = trial_dir / RECORDS_FILE
+    config_path = trial_dir.parent.parent / "config.resolved.yaml"
+    required = (
+        (trial_json, "trial record"),
+        (records_path, "frame records (was the trial recorded with video?)"),
+        (config_path, "resolved experiment config"),
+    )
+    for path, what in required:
+        if not path.is_file():
+            raise HarnessError(f"{path}: missing {what}")
+    try:
+        trial = json.loads(trial_json.read_text(encoding="utf-8"))
+        controller, world_seed = str(trial["controller"]), int(trial["world_seed"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise HarnessError(f"{trial_json}: unreadable trial record ({exc.__class__.__name__}: {exc})") from exc
+    try:
+        rec = load_frame_records(records_path)
+    except (OSError, ValueError, KeyError) as exc:
+        raise HarnessError(f"{records_path}: unreadable frame records ({exc.__class__.__name__}: {exc})") from exc
+    absent = [key for key in REQUIRED_RECORDS if key not in rec]
+    if absent:
+        raise HarnessError(f"{records_path}: incomplete frame records (no {', '.join(absent)})")
+    cfg = load_experiment(config_path)
+
+    settings = cfg.video.model_dump()
+    if camera is not None:
+        settings["camera"] = camera.model_dump()
+    if size is not None:
+        settings["width"], settings["height"] = int(size[0]), int(size[1])
+    if fmt is None and out is not None and Path(out).suffix in (".mp4", ".webm"):
+        fmt = Path(out).suffix[1:]
+    if fmt is not None:
+        settings["format"] = fmt
+    if "fps" in rec:
+        settings["fps"] = float(rec["fps"])
+    try:
+        video_cfg = VideoConfig.model_validate(settings)
+    except ValidationError as exc:
+        raise HarnessError(f"render: {format_validation_error(exc)}") from exc
+    out_path = Path(out) if out is not None else video_path(trial_dir, RENDER_STEM, video_cfg.format)
+
+    from harness.worlds import build_world, default_cache_dir
+
+    client = new_client(cfg.trial.physics_rate_hz)
+    try:
+        renderer = prepare_renderer(client, video_cfg)
+        cache_dir = default_cache_dir()
+        world = build_world(client, cfg.world, world_seed, cache_dir)
+        urdf = write_snake_urdf(cfg.snake, Path(cache_dir) / "urdf")
+        snake = Snake.spawn(client, cfg.snake, urdf, (0.0, 0.0, 1.0), 0.0)
+        return _render_records(
+            client, rec, video_cfg, renderer, controller, snake, world.obstacle_ids, out_path, trial_dir
+        )
+    finally:
+        client.disconnect()
+
+
+def _render_records(
+    client: Any,
+    rec: dict[str, np.ndarray],
+    video_cfg: VideoConfig,
+    renderer: str,
+    controller: str,
+    snake: Snake,
+    obstacle_ids: Sequence[int],
+    out_path: Path,
+    base: Path,
+) -> dict:
+    overview_target = rec.get("overview_target", np.zeros(3))
+    cam = FollowCamera(client, video_cfg.camera, video_cfg.width, video_cfg.height, overview_target)
+    targets = rec["camera_target"]
+    recorded_camera = json.loads(str(rec["camera"])) if "camera" in rec else None
+    if recorded_camera is not None and recorded_camera.get("smoothing_s") != video_cfg.camera.smoothing_s:
+        targets = smooth_targets(rec["t"], rec["centroid"], video_cfg.camera.smoothing_s)
+    obstacle_poses = rec.get("obstacle_poses")
+    if obstacle_poses is not None and obstacle_poses.shape[1] != len(obstacle_ids):
+        log.warning(
+            "recorded %d obstacle poses but the rebuilt world has %d obstacles: obstacles stay where built",
+            obstacle_poses.shape[1], len(obstacle_ids),
+        )
+        obstacle_poses = None
+    sink = _FrameSink(client, renderer, video_cfg, out_path, controller)
+    for k in range(len(rec["t"])):
+        if sink.error is not None:
+            break
+        try:
+            client.resetBasePositionAndOrientation(
+                snake.body_id, rec["base_position"][k].tolist(), rec["base_orientation"][k].tolist()
+            )
+            snake.reset_joints(rec["joint_angles"][k])
+            if obstacle_poses is not None and not np.isnan(obstacle_poses[k]).any():
+                for body, pose in zip(obstacle_ids, obstacle_poses[k]):
+                    client.resetBasePositionAndOrientation(body, pose[:3].tolist(), pose[3:].tolist())
+            view = cam.view(targets[k])
+        except Exception as exc:  # noqa: BLE001 - reported like a recording failure
+            sink.fail(exc)
+            break
+        sink.emit(
+            view, cam.projection, float(rec["t"][k]), float(rec["displacement_m"][k]),
+            rec["lateral_modes"][k], rec["dorsal_modes"][k],
+        )
+    return sink.result(base)

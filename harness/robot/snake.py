@@ -1,0 +1,157 @@
+"""The snake in a PyBullet client: spawning, skin, actuation and state readout.
+
+Actuation: PyBullet's implicit position motor per joint (POSITION_CONTROL), one batched
+`setJointMotorControlArray` call per control step, with
+
+- target positions = the controller's set-points, slew-limited to the joint speed limit
+  (|d theta| <= speed_limit * control period: the servo cannot follow faster);
+- target velocities = the slew-limited set-point rate (feed-forward, so the velocity gain damps
+  tracking error, not motion);
+- forces = the joint torque limit; positionGain / velocityGain from `ActuatorConfig`.
+
+The motor is solved inside the constraint solver, so it is stable at 240 Hz where an explicit
+PD torque loop on these light links diverges (NOTES section 4). Joint torques are read back as
+`appliedJointMotorTorque` (see `sensing.py` for the sign convention).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet
+
+from harness.config.schema import SnakeConfig
+from harness.robot.urdf import link_centres
+
+
+def heading_quaternion(heading: float) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a yaw by `heading` [rad]."""
+    return (0.0, 0.0, float(np.sin(heading / 2)), float(np.cos(heading / 2)))
+
+
+@dataclass
+class Snake:
+    client: object  # a pybullet_utils BulletClient
+    cfg: SnakeConfig
+    body_id: int
+    joint_indices: list[int]
+    link_offsets: np.ndarray  # (N+1, 3) link centre in its reported frame [m]
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_indices)
+
+    @classmethod
+    def spawn(
+        cls,
+        client,
+        cfg: SnakeConfig,
+        urdf_path: Path,
+        base_position: tuple[float, float, float],
+        heading: float,
+        q0: np.ndarray | None = None,
+    ) -> "Snake":
+        flags = client.URDF_USE_INERTIA_FROM_FILE
+        if cfg.self_collision:
+            flags |= client.URDF_USE_SELF_COLLISION | client.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
+        body = client.loadURDF(
+            str(urdf_path), basePosition=base_position, baseOrientation=heading_quaternion(heading), flags=flags
+        )
+        joints = list(range(client.getNumJoints(body)))
+        # getLinkStates reports link frames (at the proximal joint); the base is reported at its
+        # centre of mass, which is the centre of link_0.
+        offsets = np.zeros((len(joints) + 1, 3))
+        offsets[1:, 0] = link_centres(cfg)[1:]
+        snake = cls(client=client, cfg=cfg, body_id=body, joint_indices=joints, link_offsets=offsets)
+        snake._apply_dynamics()
+        if q0 is not None:
+            snake.reset_joints(q0)
+        return snake
+
+    def _apply_dynamics(self) -> None:
+        c, skin = self.client, self.cfg.skin
+        for link in [-1] + self.joint_indices:
+            c.changeDynamics(
+                self.body_id,
+                link,
+                lateralFriction=skin.friction,
+                anisotropicFriction=[skin.along_ratio, 1.0, 1.0],
+                rollingFriction=skin.rolling_friction,
+                spinningFriction=skin.spinning_friction,
+                restitution=skin.restitution,
+                linearDamping=0.0,
+                angularDamping=0.0,
+            )
+        for j in self.joint_indices:
+            c.changeDynamics(self.body_id, j, jointDamping=self.cfg.joint_damping)
+
+    def reset_joints(self, q: np.ndarray) -> None:
+        for j, angle in zip(self.joint_indices, q):
+            self.client.resetJointState(self.body_id, j, float(angle), 0.0)
+
+    def command(self, target: np.ndarray, previous: np.ndarray, dt: float) -> np.ndarray:
+        """Send set-points (joints,) [rad]; returns the slew-limited set-points actually sent."""
+        step = self.cfg.speed_limit_rad_s * dt
+        sent = previous + np.clip(target - previous, -step, step)
+        n = self.n_joints
+        act = self.cfg.actuator
+        self.client.setJointMotorControlArray(
+            self.body_id,
+            self.joint_indices,
+            pybullet.POSITION_CONTROL,
+            targetPositions=sent.tolist(),
+            targetVelocities=((sent - previous) / dt).tolist(),
+            forces=[self.cfg.torque_limit_nm] * n,
+            positionGains=[act.position_gain] * n,
+            velocityGains=[act.velocity_gain] * n,
+        )
+        return sent
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q [rad], qdot [rad/s], motor torque [N m]), each (joints,)."""
+        states = self.client.getJointStates(self.body_id, self.joint_indices)
+        q = np.fromiter((s[0] for s in states), float, len(states))
+        qd = np.fromiter((s[1] for s in states), float, len(states))
+        tau = np.fromiter((s[3] for s in states), float, len(states))
+        return q, qd, tau
+
+    def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """Link frame positions (N+1, 3) and orientations (N+1, 4), base first."""
+        c = self.client
+        pos, orn = c.getBasePositionAndOrientation(self.body_id)
+        states = c.getLinkStates(self.body_id, self.joint_indices, computeForwardKinematics=True)
+        positions = np.array([pos] + [s[4] for s in states])
+        orientations = np.array([orn] + [s[5] for s in states])
+        return positions, orientations
+
+    def link_centres_world(self) -> np.ndarray:
+        """Centre of every link in the world (N+1, 3) [m]."""
+        positions, orientations = self.link_poses()
+        return positions + _rotate(orientations, self.link_offsets)
+
+    def centroid(self) -> np.ndarray:
+        """Geometric centre of the robot: the mean of its link centres (3,) [m]."""
+        return self.link_centres_world().mean(axis=0)
+
+    def kinematics(self) -> tuple[np.ndarray, np.ndarray]:
+        """Link centres (N+1, 3) [m] and link centre-of-mass speeds (N+1,) [m/s], one query."""
+        c = self.client
+        pos, orn = c.getBasePositionAndOrientation(self.body_id)
+        base_v, _ = c.getBaseVelocity(self.body_id)
+        states = c.getLinkStates(
+            self.body_id, self.joint_indices, computeLinkVelocity=1, computeForwardKinematics=1
+        )
+        positions = np.array([pos] + [s[4] for s in states])
+        orientations = np.array([orn] + [s[5] for s in states])
+        velocities = np.array([base_v] + [s[6] for s in states])
+        centres = positions + _rotate(orientations, self.link_offsets)
+        return centres, np.linalg.norm(velocities, axis=1)
+
+
+def _rotate(quaternions: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """Rotate vectors (n, 3) by quaternions (n, 4) in (x, y, z, w) order."""
+    xyz, w = quaternions[:, :3], quaternions[:, 3:4]
+    t = 2.0 * np.cross(xyz, vectors)
+    return vectors + w * t + np.cross(xyz, t)

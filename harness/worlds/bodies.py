@@ -1,0 +1,114 @@
+"""Creating world bodies in a PyBullet client: ground, rocks, pegs.
+
+Every function takes the client explicitly (a `BulletClient`), never the module-global one. The
+same `add_rock` serves the private settling client and the trial client, so a rock's collision
+geometry, mass and inertia are identical in both.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+import pybullet
+from pybullet_utils import bullet_client
+
+GROUND_COLOR = (0.62, 0.60, 0.52, 1.0)
+"""RGBA of the ground's visual box."""
+PEG_COLOR = (0.35, 0.38, 0.45, 1.0)
+"""RGBA of the pegs."""
+GROUND_VISUAL_THICKNESS_M = 0.01
+"""Thickness of the ground's visual box, its top face at z = 0 [m]."""
+
+
+def add_ground(client: bullet_client.BulletClient, friction: float, visual_half_size_m: Optional[float]) -> int:
+    """Infinite collision plane with its top at z = 0, static, with lateral `friction` [-].
+
+    visual_half_size_m: half side of the square visual box drawn under the plane [m]; None = no
+    visual (only for private clients that never render: the EGL renderer needs one).
+    """
+    collision = client.createCollisionShape(pybullet.GEOM_PLANE, planeNormal=[0, 0, 1])
+    visual = -1
+    if visual_half_size_m is not None:
+        half_t = GROUND_VISUAL_THICKNESS_M / 2
+        visual = client.createVisualShape(
+            pybullet.GEOM_BOX,
+            halfExtents=[visual_half_size_m, visual_half_size_m, half_t],
+            visualFramePosition=[0, 0, -half_t],
+            rgbaColor=list(GROUND_COLOR),
+        )
+    ground = client.createMultiBody(
+        baseMass=0, baseCollisionShapeIndex=collision, baseVisualShapeIndex=visual, basePosition=[0, 0, 0]
+    )
+    client.changeDynamics(ground, -1, lateralFriction=friction, restitution=0.0)
+    return ground
+
+
+def add_rock(
+    client: bullet_client.BulletClient,
+    vertices: np.ndarray,
+    mass: float,
+    inertia: Sequence[float],
+    position: Sequence[float],
+    orientation: Sequence[float],
+    friction: float,
+    static: bool,
+    visual_obj: Optional[Path] = None,
+    color: Sequence[float] = (0.5, 0.5, 0.5, 1.0),
+) -> int:
+    """One convex rock as a single rigid body with maximal coordinates (cheap per step).
+
+    vertices: (n, 3) hull vertices in the body frame (centre of mass at the origin, principal
+    axes) [m]; mass [kg]; inertia: principal moments [kg m^2]; position [m] and orientation
+    [x, y, z, w] of the body frame; friction: lateral coefficient [-]. static=True builds it with
+    mass 0 (never moves). visual_obj: OBJ file of the same hull for renderers, None = no visual.
+    Loose rocks never sleep, so stepping stays deterministic.
+    """
+    collision = client.createCollisionShape(pybullet.GEOM_MESH, vertices=np.asarray(vertices).tolist())
+    visual = -1
+    if visual_obj is not None:
+        visual = client.createVisualShape(
+            pybullet.GEOM_MESH, fileName=str(visual_obj), meshScale=[1, 1, 1], rgbaColor=list(color)
+        )
+    body = client.createMultiBody(
+        baseMass=0.0 if static else float(mass),
+        baseCollisionShapeIndex=collision,
+        baseVisualShapeIndex=visual,
+        basePosition=list(position),
+        baseOrientation=list(orientation),
+        useMaximalCoordinates=True,
+    )
+    client.changeDynamics(body, -1, lateralFriction=friction, restitution=0.0)
+    if not static:
+        # For maximal-coordinate bodies PyBullet 3.2.7 zeroes the mass when localInertiaDiagonal is
+        # changed without it, so the mass is passed again in the same call.
+        client.changeDynamics(
+            body,
+            -1,
+            mass=float(mass),
+            localInertiaDiagonal=[float(i) for i in inertia],
+            activationState=pybullet.ACTIVATION_STATE_DISABLE_SLEEPING,
+        )
+    return body
+
+
+def add_pegs(
+    client: bullet_client.BulletClient, positions: np.ndarray, diameter_m: float, height_m: float, friction: float
+) -> list[int]:
+    """Static vertical cylinders standing on z = 0 at (n, 2) `positions` [m]; returns body ids."""
+    radius = diameter_m / 2
+    collision = client.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=height_m)
+    visual = client.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=height_m, rgbaColor=list(PEG_COLOR))
+    ids = []
+    for x, y in np.asarray(positions, dtype=np.float64):
+        body = client.createMultiBody(
+            baseMass=0,
+            baseCollisionShapeIndex=collision,
+            baseVisualShapeIndex=visual,
+            basePosition=[float(x), float(y), height_m / 2],
+            useMaximalCoordinates=True,
+        )
+        client.changeDynamics(body, -1, lateralFriction=friction, restitution=0.0)
+        ids.append(body)
+    return ids

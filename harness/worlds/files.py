@@ -1,0 +1,51 @@
+"""Atomic file writes and the OBJ files of rock visuals."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write `data` to a unique temporary file in path's folder, fsync, then os.replace it onto
+    `path`: readers see the old file or the whole new one, never a partial file."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def obj_text(vertices: np.ndarray, faces: np.ndarray) -> str:
+    """OBJ text of a closed triangle mesh: full-precision vertices, one outward normal per face
+    (flat shading), 1-based faces `f v//n`. vertices (n, 3) [m], faces (m, 3) counter-clockwise."""
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    tri = vertices[faces]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    lines = ["# harness rock hull"]
+    lines += [f"v {x!r} {y!r} {z!r}" for x, y, z in vertices.tolist()]
+    lines += [f"vn {x:.6f} {y:.6f} {z:.6f}" for x, y, z in normals.tolist()]
+    lines += [f"f {a + 1}//{n + 1} {b + 1}//{n + 1} {c + 1}//{n + 1}" for n, (a, b, c) in enumerate(faces.tolist())]
+    return "\n".join(lines) + "\n"
+
+
+def write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
+    """Write the OBJ of a mesh atomically, skipping the write when the file already holds exactly
+    this text (so concurrent builders of one world never replace a file a client is reading)."""
+    data = obj_text(vertices, faces).encode("ascii")
+    try:
+        if path.read_bytes() == data:
+            return
+    except OSError:
+        pass
+    atomic_write_bytes(path, data)

@@ -1,0 +1,293 @@
+"""World builders in PyBullet: determinism, settled and frozen piles, pegs, the recipe cache.
+
+Small piles (16 rocks) keep this fast; the default 60-rock pile is built once, by the default
+worlds test.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import logging
+import multiprocessing
+from pathlib import Path
+
+import numpy as np
+import pybullet
+import pytest
+import yaml
+from pybullet_utils import bullet_client
+from pydantic import TypeAdapter
+
+from harness.config.load import load_world_file
+from harness.config.schema import FlatWorld, PegArrayWorld, RockPileWorld, StartRegion, WorldConfig
+from harness.errors import WorldBuildError
+from harness.worlds import World, WorldRecipe, build_world, default_cache_dir, world_recipe
+from harness.worlds.cache import INDEX_NAME, entry_dir, world_key
+
+pytestmark = pytest.mark.sim
+
+WORLDS_DIR = Path(__file__).resolve().parents[2] / "worlds"
+PENETRATION_TOL_M = 0.005
+"""Largest accepted overlap between two rocks, or a rock and the ground [m]."""
+LOOSE_CREEP_TOL_M = 0.01
+"""Loose rocks rebuilt from a recipe may shift by millimetres while fresh contacts form [m]."""
+SMALL_PILE = dict(rocks=16, region_m=[0.8, 0.8], layers=2.0)
+
+
+def small_pile(**overrides) -> RockPileWorld:
+    return RockPileWorld(**{**SMALL_PILE, **overrides})
+
+
+@pytest.fixture
+def client():
+    sim = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+    sim.setGravity(0, 0, -9.81)
+    sim.setTimeStep(1.0 / 240.0)
+    yield sim
+    sim.disconnect()
+
+
+@pytest.fixture(scope="module")
+def pile_recipe() -> WorldRecipe:
+    recipe, _ = world_recipe(small_pile(), seed=11, cache_dir=None)
+    return recipe
+
+
+def _poses(sim, ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    states = [sim.getBasePositionAndOrientation(i) for i in ids]
+    return np.array([p for p, _ in states]), np.array([q for _, q in states])
+
+
+def _step(sim, seconds: float) -> None:
+    for _ in range(int(round(seconds * 240))):
+        sim.stepSimulation()
+
+
+# ------------------------------------------------------------------------------ determinism ---
+def test_same_seed_gives_bitwise_identical_pile(pile_recipe):
+    again, _ = world_recipe(small_pile(), seed=11, cache_dir=None)
+    assert again == pile_recipe
+    assert again.digest() == pile_recipe.digest()
+    for a, b in zip(again.rock_vertices, pile_recipe.rock_vertices):
+        assert a.tobytes() == b.tobytes()
+    assert again.rock_positions.tobytes() == pile_recipe.rock_positions.tobytes()
+    assert again.rock_orientations.tobytes() == pile_recipe.rock_orientations.tobytes()
+
+
+def test_different_seeds_give_different_piles(pile_recipe):
+    other, _ = world_recipe(small_pile(), seed=12, cache_dir=None)
+    assert other != pile_recipe
+    assert not np.allclose(other.rock_positions[: pile_recipe.n_rocks], pile_recipe.rock_positions[: other.n_rocks])
+    assert other.rock_vertices[0].shape != pile_recipe.rock_vertices[0].shape or not np.allclose(
+        other.rock_vertices[0], pile_recipe.rock_vertices[0]
+    )
+
+
+def test_recipe_is_finite_and_well_formed(pile_recipe):
+    r = pile_recipe
+    assert r.kind == "rock_pile"
+    # Rocks that rolled far from the region are dropped; the source index says which remain.
+    assert 12 <= r.n_rocks <= 16 and len(r.rock_source_index) == r.n_rocks
+    assert np.all(np.diff(r.rock_source_index) > 0) and r.rock_source_index[-1] < 16
+    limit = 1.5 * np.array(SMALL_PILE["region_m"]) / 2
+    assert np.all(np.abs(r.rock_positions[:, :2]) <= limit)
+    for array in (r.rock_positions, r.rock_orientations, r.rock_masses, r.rock_inertia, r.rock_colors):
+        assert np.all(np.isfinite(array))
+    assert np.allclose(np.linalg.norm(r.rock_orientations, axis=1), 1.0)
+    assert np.all(r.rock_masses > 0) and np.all(r.rock_inertia > 0)
+    assert np.all((r.rock_colors >= 0) & (r.rock_colors <= 1))
+    assert len(np.unique(r.rock_colors[:, :3], axis=0)) == r.n_rocks
+    assert np.all(r.rock_positions[:, 2] > 0)
+    assert 0.5 <= r.settle_sim_s <= small_pile().settle_time_cap_s
+
+
+# --------------------------------------------------------------------------- settled piles ---
+def test_frozen_rocks_are_static_and_never_move(client, pile_recipe):
+    world = build_world(client, small_pile(), seed=11, cache_dir=None)
+    assert world.recipe == pile_recipe
+    assert len(world.obstacle_ids) == pile_recipe.n_rocks
+    assert all(client.getDynamicsInfo(i, -1)[0] == 0.0 for i in world.obstacle_ids)
+    before = _poses(client, world.obstacle_ids)
+    assert np.allclose(before[0], pile_recipe.rock_positions, atol=1e-9)
+    _step(client, 1.0)
+    after = _poses(client, world.obstacle_ids)
+    assert np.array_equal(before[0], after[0]) and np.array_equal(before[1], after[1])
+
+
+def test_loose_rocks_stay_put(client):
+    cfg = small_pile(freeze=False)
+    world = build_world(client, cfg, seed=11, cache_dir=None)
+    masses = np.array([client.getDynamicsInfo(i, -1)[0] for i in world.obstacle_ids])
+    assert np.allclose(masses, world.recipe.rock_masses)
+    inertia = np.array([client.getDynamicsInfo(i, -1)[2] for i in world.obstacle_ids])
+    assert np.allclose(inertia, world.recipe.rock_inertia)
+    start, _ = _poses(client, world.obstacle_ids)
+    _step(client, 1.0)
+    end, _ = _poses(client, world.obstacle_ids)
+    assert np.max(np.linalg.norm(end - start, axis=1)) < LOOSE_CREEP_TOL_M
+    speeds = [np.linalg.norm(client.getBaseVelocity(i)[0]) for i in world.obstacle_ids]
+    assert max(speeds) < cfg.settle_speed_m_s
+
+
+def test_rocks_do_not_interpenetrate(client):
+    world = build_world(client, small_pile(), seed=11, cache_dir=None)
+    pair_gaps = [
+        point[8]
+        for a, b in itertools.combinations(world.obstacle_ids, 2)
+        for point in client.getClosestPoints(a, b, distance=0.01)
+    ]
+    ground_gaps = [point[8] for a in world.obstacle_ids for point in client.getClosestPoints(a, world.ground_id, 0.01)]
+    assert pair_gaps, "a settled pile has rocks touching each other"
+    assert min(pair_gaps) >= -PENETRATION_TOL_M
+    assert min(ground_gaps) >= -PENETRATION_TOL_M
+
+
+def test_rock_visuals_are_distinct_obj_files_and_ground_has_a_visual(client, tmp_path):
+    world = build_world(client, small_pile(), seed=11, cache_dir=tmp_path)
+    assert client.getVisualShapeData(world.ground_id), "the EGL renderer needs a ground visual"
+    files = []
+    for body in world.obstacle_ids:
+        (shape,) = client.getVisualShapeData(body)
+        files.append(Path(shape[4].decode()))
+    assert len(set(files)) == len(files)
+    assert all(f.parent == entry_dir(tmp_path, world.recipe.key) and f.exists() for f in files)
+
+
+def test_settle_time_cap_names_the_field():
+    with pytest.raises(WorldBuildError, match=r"^world\.settle_time_cap_s: ") as err:
+        world_recipe(small_pile(settle_time_cap_s=0.2), seed=11, cache_dir=None)
+    assert "\n" not in str(err.value)
+
+
+def test_overcrowded_drop_region_names_the_field():
+    with pytest.raises(WorldBuildError, match=r"^world\.layers: "):
+        world_recipe(small_pile(rocks=200, region_m=[0.3, 0.3], layers=0.5), seed=0, cache_dir=None)
+
+
+# ------------------------------------------------------------------------------------ pegs ---
+def test_pegs_keep_their_spacing_and_stand_on_the_ground(client):
+    cfg = PegArrayWorld(region_m=[2.0, 2.0], density_per_m2=4.0, min_spacing_m=0.3)
+    world = build_world(client, cfg, seed=5, cache_dir=None)
+    positions = world.recipe.peg_positions
+    assert len(positions) == len(world.obstacle_ids) == 16
+    gaps = [np.linalg.norm(a - b) for a, b in itertools.combinations(positions, 2)]
+    assert min(gaps) >= cfg.min_spacing_m
+    assert np.all(np.abs(positions) <= 1.0)
+    placed, _ = _poses(client, world.obstacle_ids)
+    assert np.allclose(placed[:, :2], positions) and np.allclose(placed[:, 2], cfg.height_m / 2)
+    again, _ = world_recipe(cfg, seed=5, cache_dir=None)
+    other, _ = world_recipe(cfg, seed=6, cache_dir=None)
+    assert again == world.recipe and other != world.recipe
+
+
+def test_impossible_peg_request_raises():
+    cfg = PegArrayWorld(region_m=[1.0, 1.0], density_per_m2=40.0, min_spacing_m=0.3, max_attempts=2000)
+    with pytest.raises(WorldBuildError, match=r"^world\.density_per_m2: 40 pegs requested but only \d+ fit") as err:
+        world_recipe(cfg, seed=0, cache_dir=None)
+    assert "\n" not in str(err.value)
+
+
+def test_flat_world_is_just_the_ground(client):
+    world = build_world(client, FlatWorld(ground_friction=0.7), seed=0, cache_dir=None)
+    assert world.obstacle_ids == [] and client.getNumBodies() == 1
+    assert client.getDynamicsInfo(world.ground_id, -1)[1] == pytest.approx(0.7)
+
+
+# ----------------------------------------------------------------------------------- cache ---
+def test_cache_hit_equals_fresh_build(tmp_path, pile_recipe):
+    first, info_first = world_recipe(small_pile(), seed=11, cache_dir=tmp_path)
+    second, info_second = world_recipe(small_pile(), seed=11, cache_dir=tmp_path)
+    assert (info_first["cache"], info_second["cache"]) == ("miss", "hit")
+    assert first == pile_recipe and second == pile_recipe
+    assert second.digest() == pile_recipe.digest()
+    index = json.loads((entry_dir(tmp_path, first.key) / INDEX_NAME).read_text())
+    assert index["key"] == first.key
+
+
+def test_key_ignores_fields_that_do_not_shape_the_world():
+    base = small_pile()
+    key = world_key(base, 3)
+    unchanged = [
+        base.model_copy(update={"seed": 3}),
+        base.model_copy(update={"extent_m": 50.0}),
+        base.model_copy(update={"start_region": StartRegion(center_m=[1.0, 0.0], size_m=[0.1, 0.1])}),
+        RockPileWorld(**{**SMALL_PILE, "region_m": [0.8, 0.8], "layers": 2}),
+    ]
+    assert all(world_key(cfg, 3) == key for cfg in unchanged)
+    changed = [
+        base.model_copy(update={"friction": 0.5}),
+        base.model_copy(update={"rocks": 17}),
+        base.model_copy(update={"freeze": False}),
+        base.model_copy(update={"ground_friction": 0.5}),
+    ]
+    assert all(world_key(cfg, 3) != key for cfg in changed)
+    assert world_key(base, 4) != key
+    assert world_key(FlatWorld(), 3) != world_key(FlatWorld(), 4)
+
+
+@pytest.mark.parametrize("damage", ["flip_npz_byte", "truncate_npz", "delete_npz", "truncate_index", "wrong_key"])
+def test_damaged_cache_entry_is_detected_and_rebuilt(tmp_path, pile_recipe, caplog, damage):
+    cfg = small_pile()
+    recipe, _ = world_recipe(cfg, seed=11, cache_dir=tmp_path)
+    folder = entry_dir(tmp_path, recipe.key)
+    index_path = folder / INDEX_NAME
+    npz_path = folder / json.loads(index_path.read_text())["npz"]
+    if damage == "flip_npz_byte":
+        data = bytearray(npz_path.read_bytes())
+        data[len(data) // 2] ^= 0xFF
+        npz_path.write_bytes(bytes(data))
+    elif damage == "truncate_npz":
+        npz_path.write_bytes(npz_path.read_bytes()[:100])
+    elif damage == "delete_npz":
+        npz_path.unlink()
+    elif damage == "truncate_index":
+        index_path.write_text(index_path.read_text()[:20])
+    else:
+        index = json.loads(index_path.read_text())
+        index["key"] = "rock_pile-0000"
+        index_path.write_text(json.dumps(index))
+    with caplog.at_level(logging.WARNING, logger="harness.worlds.cache"):
+        rebuilt, info = world_recipe(cfg, seed=11, cache_dir=tmp_path)
+    assert info["cache"] == "miss"
+    assert any("unusable entry" in record.getMessage() for record in caplog.records)
+    assert rebuilt == pile_recipe
+    again, info = world_recipe(cfg, seed=11, cache_dir=tmp_path)
+    assert info["cache"] == "hit" and again == pile_recipe
+
+
+def _build_digest(cache_dir: str) -> tuple[str, str]:
+    recipe, info = world_recipe(small_pile(), seed=11, cache_dir=Path(cache_dir))
+    return recipe.digest(), info["cache"]
+
+
+def test_concurrent_builders_share_one_entry(tmp_path, pile_recipe):
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(2) as pool:
+        results = pool.map(_build_digest, [str(tmp_path)] * 2)
+    assert [digest for digest, _ in results] == [pile_recipe.digest()] * 2
+    assert sorted(state for _, state in results) == ["hit", "miss"]
+    recipe, info = world_recipe(small_pile(), seed=11, cache_dir=tmp_path)
+    assert info["cache"] == "hit" and recipe == pile_recipe
+
+
+def test_default_cache_dir_follows_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("HARNESS_CACHE_DIR", str(tmp_path / "h"))
+    assert default_cache_dir() == tmp_path / "h"
+    monkeypatch.delenv("HARNESS_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
+    assert default_cache_dir() == tmp_path / "x" / "harness"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert default_cache_dir() == Path.home() / ".cache" / "harness"
+
+
+# ------------------------------------------------------------------------- default worlds ---
+@pytest.mark.parametrize("path", sorted(WORLDS_DIR.glob("*.yaml")), ids=lambda p: p.stem)
+def test_default_worlds_build(client, tmp_path, path):
+    cfg = TypeAdapter(WorldConfig).validate_python(load_world_file(path))
+    world = build_world(client, cfg, seed=0, cache_dir=tmp_path)
+    assert isinstance(world, World) and world.info["cache"] == "miss"
+    assert client.getNumBodies() == 1 + len(world.obstacle_ids)
+    if cfg.type == "rock_pile":
+        assert world.recipe.n_rocks + world.info["dropped_rocks"] == cfg.rocks
+    assert yaml.safe_load(path.read_text())["type"] == world.recipe.kind
