@@ -3,8 +3,11 @@
 - `FrameSchedule`: frame k is due at simulated time t >= k / fps, the first at t = 0.
 - `open_frame_writer`: streams BGR frames to `mp4` (fourcc mp4v), `webm` (VP8) or `png` (a folder
   of numbered frames), one frame at a time; nothing holds the whole video in memory.
-- `VideoRecorder`: used by the trial loop. Each `capture` renders, draws the overlay, encodes,
-  and records the state needed to re-render the frame (poses, camera target, overlay values).
+- `BackgroundWriter`: runs a writer on one worker thread (OpenCV releases the GIL while it
+  encodes), so encoding overlaps the simulation instead of adding to the frame's cost.
+- `VideoRecorder`: used by the trial loop. Each `capture` renders, draws the overlay, queues the
+  frame for encoding, and records the state needed to re-render it (poses, camera target,
+  overlay values).
   Rendering and encoding errors never escape: the video is marked failed, rendering stops, and
   recording goes on. `close` writes the records to `frames.npz` (atomically) and finalises.
 - `render_trial`: re-renders a finished trial from its `frames.npz` without re-simulating.
@@ -538,8 +541,9 @@ class VideoRecorder:
 
         {"status": "ok" | "failed", "file": video name relative to trial_dir (a partial video
         if it failed after some frames) or None, "frames": frames encoded, "error": reason or
-        None, "renderer": renderer used, "ms_per_frame": mean wall time of render + overlay +
-        encode [ms], "records": "frames.npz" or None if it could not be written}.
+        None, "renderer": renderer used, "ms_per_frame": mean wall time a frame costs the trial's
+        thread (render + overlay + hand-over; encoding runs on the worker thread) [ms],
+        "records": "frames.npz" or None if it could not be written}.
         """
         if self._result is not None:
             return self._result

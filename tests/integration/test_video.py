@@ -133,7 +133,8 @@ def test_mp4_recording_decodes_with_the_expected_frames(scene, tmp_path: Path) -
     assert min(float(f.std()) for f in frames) > 10.0
     scene_first, scene_last = _scene_region(frames[0]).astype(int), _scene_region(frames[-1]).astype(int)
     assert np.abs(scene_last - scene_first).mean() > 1.0
-    diffs = [np.abs(_scene_region(a).astype(int) - _scene_region(b).astype(int)).mean() for a, b in zip(frames, frames[1:])]
+    regions = [_scene_region(f).astype(int) for f in frames]
+    diffs = [np.abs(b - a).mean() for a, b in zip(regions, regions[1:])]
     assert np.mean(np.array(diffs) > 0.2) > 0.8  # the snake moves in nearly every frame
 
     # The follow camera keeps the robot in the centre of the image.
@@ -212,7 +213,9 @@ def test_overview_camera_looks_at_the_given_point(scene, tmp_path: Path) -> None
 
 
 # ---------------------------------------------------------------------------------- failures ---
-def test_renderer_failure_is_reported_not_raised(scene, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog) -> None:
+def test_renderer_failure_is_reported_not_raised(
+    scene, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
     client, renderer, snake, _ = scene
     real = client.getCameraImage
     calls = {"n": 0}
@@ -252,7 +255,7 @@ def test_encoder_that_cannot_open_is_reported(scene, tmp_path: Path) -> None:
     assert (trial_dir / RECORDS_FILE).exists()
 
 
-def test_egl_after_bodies_falls_back_with_one_warning(scene, caplog) -> None:
+def test_egl_after_bodies_falls_back_with_one_warning(scene, caplog: pytest.LogCaptureFixture) -> None:
     client = scene[0]
     with caplog.at_level(logging.WARNING, logger="harness.outputs.render"):
         assert prepare_renderer(client, VideoConfig(renderer="egl")) == "tiny"
@@ -367,6 +370,8 @@ def test_render_trial_input_errors(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     with pytest.raises(HarnessError, match="frames.npz: missing frame records"):
         render_trial(trial_dir)
     np.savez(trial_dir / RECORDS_FILE, t=np.zeros(1))
+    with pytest.raises(HarnessError, match="incomplete frame records"):
+        render_trial(trial_dir)
     (trial_dir / "trial.json").unlink()
     with pytest.raises(HarnessError, match="trial.json: missing trial record"):
         render_trial(trial_dir)

@@ -207,7 +207,9 @@ def test_save_npz_atomic_leaves_no_temp_file(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------------- schedule ---
-@pytest.mark.parametrize("duration, fps, dt", [(2.0, 10.0, 1 / 240), (3.0, 10.0, 1 / 60), (1.0, 24.0, 1 / 240), (5.0, 7.0, 1 / 50)])
+@pytest.mark.parametrize(
+    "duration, fps, dt", [(2.0, 10.0, 1 / 240), (3.0, 10.0, 1 / 60), (1.0, 24.0, 1 / 240), (5.0, 7.0, 1 / 50)]
+)
 def test_schedule_takes_duration_times_fps_plus_one(duration: float, fps: float, dt: float) -> None:
     schedule = FrameSchedule(fps)
     taken = []
