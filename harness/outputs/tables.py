@@ -151,7 +151,7 @@ def summary_markdown(summary: dict, title: str) -> str:
         "pose spread = standard deviation of the pose means.",
         "",
         "| controller | " + " | ".join(f"pose {p}" for p in poses) + " | mean | std | pose spread | trials ok | failed |",
-        "|---|" + "---:|" * (len(poses) + 6),
+        "|---|" + "---:|" * (len(poses) + 5),
     ]
     for name, s in summary["controllers"].items():
         cells = [_num(s["per_pose"][p]) for p in poses] + [_num(s["mean"]), _num(s["std"]), _num(s["pose_spread"]), str(s["n_ok"]), str(s["n_failed"])]

@@ -9,7 +9,13 @@ GRAVITY = (0.0, 0.0, -9.81)
 
 
 def new_client(physics_rate_hz: float) -> BulletClient:
-    """DIRECT client, gravity on, fixed step 1 / rate, deterministic (sleeping disabled)."""
+    """DIRECT client, gravity on, fixed step 1 / rate, deterministic.
+
+    Error reduction (erp, contactERP, frictionERP) is 0.1 instead of PyBullet's 0.2: capsules
+    wedged between rock meshes were pushed out of penetration fast enough to produce 3-6 m/s
+    link-speed spikes (a robot moving at centimetres per second); at 0.1 the spikes in the same
+    trials stayed below 2 m/s (measured on the default pile, poses 1 and 2, 40 s each).
+    """
     client = BulletClient(connection_mode=pybullet.DIRECT)
     client.setGravity(*GRAVITY)
     client.setPhysicsEngineParameter(
@@ -17,6 +23,9 @@ def new_client(physics_rate_hz: float) -> BulletClient:
         numSubSteps=0,
         numSolverIterations=50,
         deterministicOverlappingPairs=1,
+        erp=0.1,
+        contactERP=0.1,
+        frictionERP=0.1,
     )
     client.setTimeStep(1.0 / physics_rate_hz)
     return client

@@ -110,6 +110,7 @@ def run_trial(
             "q": np.zeros((steps + 1, n)),
             "tau_ext": np.zeros((steps + 1, n)),
             "setpoint": np.zeros((steps + 1, n)),
+            "max_link_speed": np.zeros(steps + 1),
         }
         for plane, slots in (("lateral", slots_lat), ("dorsal", slots_dor)):
             ts[f"{plane}_amp"] = np.zeros((steps + 1, slots))
@@ -142,6 +143,7 @@ def run_trial(
             ts["q"][k] = q
             ts["tau_ext"][k] = tau_ext
             ts["setpoint"][k] = sent
+            ts["max_link_speed"][k] = speeds.max()
             for plane in ("lateral", "dorsal"):
                 ps = getattr(state, plane)
                 ts[f"{plane}_amp"][k] = ps.amp
