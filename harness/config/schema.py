@@ -304,7 +304,12 @@ class TrialConfig(Strict):
     settle_s: float = Field(1.0, ge=0, le=30, description="robot settles in its start shape before the clock [s]")
     pose_jitter_m: float = Field(0.01, ge=0, le=1, description="per-repeat jitter of the start position, std [m]")
     pose_jitter_rad: float = Field(0.02, ge=0, le=1, description="per-repeat jitter of the start heading, std [rad]")
-    max_link_speed_m_s: float = Field(5.0, gt=0, description="a link faster than this = unstable trial [m/s]")
+    max_link_speed_m_s: float = Field(
+        5.0, gt=0, description="a link faster than this for launch_window_s, or 4x faster at all, = unstable [m/s]"
+    )
+    launch_window_s: float = Field(
+        0.1, gt=0, description="how long a link must exceed max_link_speed_m_s to count as launched [s]"
+    )
     wall_time_limit_s: float = Field(3600.0, gt=0, description="a trial taking longer (wall clock) fails [s]")
 
     @model_validator(mode="after")

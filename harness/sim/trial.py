@@ -44,16 +44,30 @@ class TrialResult:
     info: dict = field(default_factory=dict)
 
 
-def check_stability(q: np.ndarray, qd: np.ndarray, centres: np.ndarray, speeds: np.ndarray, cfg: ExperimentConfig) -> str | None:
-    """Reason the state is unstable, or None. Reused by tests and the trial loop."""
+LAUNCH_HARD_FACTOR = 4.0
+
+
+def check_stability(
+    q: np.ndarray, qd: np.ndarray, centres: np.ndarray, speeds: np.ndarray, cfg: ExperimentConfig, fast_for_s: float = 0.0
+) -> str | None:
+    """Reason the state is unstable, or None. Reused by tests and the trial loop.
+
+    `fast_for_s`: how long the fastest link has been above max_link_speed_m_s without a break.
+    Single-step contact impulses between capsules and rock meshes reach ~5 m/s for one control
+    step without moving the robot (its centroid moves < 1 mm then); a link launched away stays
+    fast, so the test is speed over the limit for launch_window_s, or 4x the limit at once.
+    """
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(centres))):
         return "NaN in the robot's state"
     fastest = float(np.max(np.abs(qd)))
     if fastest >= JOINT_SPEED_FAILURE:
         return f"joint speed at PyBullet's clamp ({fastest:.1f} rad/s)"
     top = float(np.max(speeds))
-    if top > cfg.trial.max_link_speed_m_s:
-        return f"link launched at {top:.2f} m/s (> trial.max_link_speed_m_s = {cfg.trial.max_link_speed_m_s})"
+    limit = cfg.trial.max_link_speed_m_s
+    if top > LAUNCH_HARD_FACTOR * limit:
+        return f"link launched at {top:.2f} m/s (> {LAUNCH_HARD_FACTOR:g} x trial.max_link_speed_m_s = {limit})"
+    if top > limit and fast_for_s >= cfg.trial.launch_window_s:
+        return f"link launched: above trial.max_link_speed_m_s = {limit} m/s for {fast_for_s:.2f} s"
     if float(np.max(np.linalg.norm(centres[:, :2], axis=1))) > cfg.world.extent_m or float(np.min(centres[:, 2])) < -1.0:
         return f"robot out of the world (beyond world.extent_m = {cfg.world.extent_m} m)"
     return None
@@ -128,6 +142,7 @@ def run_trial(
 
         status, reason = "ok", None
         start_centroid = None
+        fast_for = 0.0
         k = 0
         limit = cfg.trial.wall_time_limit_s
         for k in range(steps + 1):
@@ -151,7 +166,8 @@ def run_trial(
                 ts[f"{plane}_absition"][k] = ps.absition
                 ts[f"{plane}_mode"][k] = np.where(ps.window_id >= 0, ps.mode, -1)
                 ts[f"{plane}_window_id"][k] = ps.window_id
-            problem = check_stability(q, qd, centres, speeds, cfg)
+            fast_for = fast_for + dt if speeds.max() > cfg.trial.max_link_speed_m_s else 0.0
+            problem = check_stability(q, qd, centres, speeds, cfg, fast_for)
             if problem is None and time.perf_counter() - wall0 > limit:
                 problem = f"time limit: wall clock beyond trial.wall_time_limit_s = {limit} s"
             if problem is not None:
