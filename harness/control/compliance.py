@@ -32,7 +32,6 @@ Mode codes: 0 = NC, 1 = PDC, 2 = NDC. Filter codes: 0 NC, 1 PDC, 2 NDC, 3 DS.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -178,7 +177,9 @@ def weights(params: PlaneParams, state: PlaneState, t: float) -> np.ndarray:
     """(slots, J) window weights at time t; zero rows for empty slots."""
     left, right = edges(params, state, t)
     w = win.window_weights(params.s, left, right, params.slope)
-    return np.nan_to_num(w, nan=0.0)
+    # Weights are differences of sigmoids (finite) or NaN for empty slots; np.where gives what
+    # np.nan_to_num(w, nan=0.0) gives for such arrays, at a third of its cost.
+    return np.where(np.isnan(w), 0.0, w)
 
 
 def jacobian(params: PlaneParams, state: PlaneState, t: float) -> np.ndarray:
@@ -213,13 +214,13 @@ def step_plane(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_
     """One control step of one plane. tau_ext: (J,) [N m]. Returns (new state, set-points (J,) [rad])."""
     if not params.enabled:
         return state, np.zeros_like(params.s)
-    new = dataclasses.replace(
-        state,
+    new = PlaneState(
         window_id=state.window_id.copy(),
         amp=state.amp.copy(),
         amp_rate=state.amp_rate.copy(),
         absition=state.absition.copy(),
         mode=state.mode.copy(),
+        next_id=state.next_id,
     )
     _advance_windows(params, new, t)
     alive = new.window_id >= 0

@@ -150,8 +150,16 @@ class Snake:
         return centres, np.linalg.norm(velocities, axis=1)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays, the same operations in the same order as
+    `np.cross` (so bit-identical to it), without its per-call axis handling (~3x faster here)."""
+    a0, a1, a2 = a[:, 0:1], a[:, 1:2], a[:, 2:3]
+    b0, b1, b2 = b[:, 0:1], b[:, 1:2], b[:, 2:3]
+    return np.hstack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _rotate(quaternions: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """Rotate vectors (n, 3) by quaternions (n, 4) in (x, y, z, w) order."""
     xyz, w = quaternions[:, :3], quaternions[:, 3:4]
-    t = 2.0 * np.cross(xyz, vectors)
-    return vectors + w * t + np.cross(xyz, t)
+    t = 2.0 * _cross(xyz, vectors)
+    return vectors + w * t + _cross(xyz, t)
