@@ -22,7 +22,7 @@ from typing import Any, Sequence
 
 import cv2
 import numpy as np
-import pybullet
+from harness.sim.quiet import pybullet
 
 from harness.config.schema import CameraConfig, VideoConfig
 from harness.control.compliance import MODE_NC, MODE_NDC, MODE_PDC

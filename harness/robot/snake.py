@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet
+from harness.sim.quiet import pybullet
 
 from harness.config.schema import SnakeConfig
 from harness.robot.urdf import link_centres

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
+from harness.sim.quiet import bullet_client, c_stdout_silenced, pybullet
 
 GRAVITY = (0.0, 0.0, -9.81)
 
 
-def new_client(physics_rate_hz: float) -> BulletClient:
+def new_client(physics_rate_hz: float) -> bullet_client.BulletClient:
     """DIRECT client, gravity on, fixed step 1 / rate, deterministic.
 
     Error reduction (erp, contactERP, frictionERP) is 0.1 instead of PyBullet's 0.2: capsules
@@ -16,7 +15,8 @@ def new_client(physics_rate_hz: float) -> BulletClient:
     link-speed spikes (a robot moving at centimetres per second); at 0.1 the spikes in the same
     trials stayed below 2 m/s (measured on the default pile, poses 1 and 2, 40 s each).
     """
-    client = BulletClient(connection_mode=pybullet.DIRECT)
+    with c_stdout_silenced():
+        client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
     client.setGravity(*GRAVITY)
     client.setPhysicsEngineParameter(
         fixedTimeStep=1.0 / physics_rate_hz,

@@ -11,8 +11,8 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
-import pybullet
-from pybullet_utils import bullet_client
+from harness.sim.quiet import pybullet
+from harness.sim.quiet import bullet_client
 
 GROUND_COLOR = (0.62, 0.60, 0.52, 1.0)
 """RGBA of the ground's visual box."""

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Optional, Union
 
 import numpy as np
-from pybullet_utils import bullet_client
+from harness.sim.quiet import bullet_client
 
 from harness.config.schema import FlatWorld, PegArrayWorld, RockPileWorld
 from harness.worlds import cache

@@ -21,8 +21,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet
-from pybullet_utils import bullet_client
+from harness.sim.quiet import pybullet
+from harness.sim.quiet import bullet_client, c_stdout_silenced
 
 from harness.config.schema import RockPileWorld
 from harness.errors import WorldBuildError
@@ -153,7 +153,8 @@ def settle_pile(
     at least SETTLE_MIN_S has passed, then record the poses. Raises WorldBuildError naming
     world.settle_time_cap_s when the cap is hit first."""
     start = time.perf_counter()
-    client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+    with c_stdout_silenced():
+        client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
     try:
         bodies = _load_pile(client, cfg, rocks, positions, orientations)
         steps = _step_until_still(client, bodies, cfg, seed)

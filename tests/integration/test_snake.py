@@ -372,10 +372,10 @@ def test_flat_ground_serpenoid_moves_half_a_body_length_and_needs_anisotropy(fla
 
 @pytest.mark.xfail(
     strict=True,
-    reason="PyBullet applies anisotropic friction relative to world-aligned friction directions "
-    "(cone friction, the default): the same gait makes 0.67 body lengths head-first at heading 0 "
-    "and ~0.02 at heading pi/4, drifting sideways; with enableConeFriction=0 the snake goes head "
-    "first at every heading (0.87-1.30)",
+    reason="PyBullet's anisotropic friction is not rotation invariant (default cone friction): "
+    "the same gait makes 0.67 body lengths head-first in 20 s at heading 0 (and pi/2, pi) but "
+    "~0.02 at heading pi/4, drifting sideways; with enableConeFriction=0 it goes head first at "
+    "every heading, 0.87-1.30 depending on the heading",
 )
 def test_flat_ground_progress_does_not_depend_on_heading(flat_anisotropic, tmp_path, record_property):
     turned = flat_ground_run(tmp_path, SkinConfig().along_ratio, heading=math.pi / 4)
@@ -421,7 +421,9 @@ def test_two_minute_rock_pile_trial_is_stable(pile_setup, record_property, pose)
         longest = max(longest, run)
     assert longest * DT < cfg.trial.launch_window_s
     report(record_property, f"pile_DS_pose{pose}_samples_over_link_speed_limit", int((speed > limit).sum()))
-    assert np.abs(ts["q"]).max() <= cfg.snake.joint_limit_rad + 0.05
+    overshoot = float(np.abs(ts["q"]).max() - cfg.snake.joint_limit_rad)
+    report(record_property, f"pile_DS_pose{pose}_max_joint_overshoot_rad", round(overshoot, 4))
+    assert overshoot <= 0.05
 
 
 # ------------------------------------------------------------------ check_stability rules ---
