@@ -43,7 +43,6 @@ from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 import psutil
-import pybullet
 
 from harness.batch.runner import RECYCLE_EVERY, execute_trial, plan_trials, run_batch
 from harness.batch.seeds import TrialSeeds, trial_seeds, world_seed
@@ -54,6 +53,7 @@ from harness.outputs.render import FollowCamera, FrameRenderer, draw_overlay, re
 from harness.outputs.video import VideoRecorder
 from harness.sim import trial as trial_module
 from harness.sim.calibration import friction_offsets
+from harness.sim.quiet import pybullet
 from harness.sim.scene import Scene, build_scene, draw_pose, jitter_pose, lay_snake
 from harness.sim.trial import TrialResult
 from harness.worlds import world_recipe
@@ -408,14 +408,19 @@ def figure_profile(ctx: Context, plan: Plan) -> ProfileFigure:
     ranked = sorted(stats.items(), key=lambda kv: kv[1][2], reverse=True)[:10]
     top = [(_label(k), int(v[1]), float(v[2]), float(v[3])) for k, v in ranked]
     physics = sum(v[2] for k, v in stats.items() if k[2] == "pybullet.stepSimulation")
-    queries = sum(v[2] for k, v in stats.items() if k[2].startswith("pybullet.") and k[2] != "pybullet.stepSimulation")
-    controller = _cumtime(stats, "control/compliance.py", "step")
     groups = {
         "physics (stepSimulation)": physics,
-        "other PyBullet calls (state reads, commands)": queries,
-        "controller (compliance.step)": controller,
-        "rest (numpy around the calls, logging, checks, sensor)": total - physics - queries - controller,
+        "controller (compliance.step)": _cumtime(stats, "control/compliance.py", "step"),
+        "robot state (Snake.joint_state + Snake.kinematics)": _cumtime(stats, "robot/snake.py", "joint_state")
+        + _cumtime(stats, "robot/snake.py", "kinematics"),
+        "motor command (Snake.command)": _cumtime(stats, "robot/snake.py", "command"),
+        "torque sensor (TorqueSensor.update)": _cumtime(stats, "robot/sensing.py", "update"),
+        "stability check (check_stability)": _cumtime(stats, "sim/trial.py", "check_stability"),
+        "loop body of run_trial (logging into arrays, bookkeeping)": sum(
+            v[2] for k, v in stats.items() if k[0].endswith("sim/trial.py") and k[2] == "run_trial"
+        ),
     }
+    groups["rest (laying the snake, scoring, disconnect)"] = total - sum(groups.values())
     return ProfileFigure(total, top, groups)
 
 
@@ -749,117 +754,115 @@ class Figures:
     rtf: RtfFigure
     wall_s: float = 0.0
     load: tuple[float, float] = (0.0, 0.0)
+    loads: dict[str, float] = field(default_factory=dict)  # 1-min load average as each figure started
 
 
-def verdict(met: bool, text: str) -> str:
-    return "met" if met else f"MISSED: {text}"
+@dataclass(frozen=True)
+class Row:
+    """One line of the summary: a figure, its two sides, the ratio and the verdict."""
+
+    figure: str
+    harness: str
+    baseline: str
+    ratio: float
+    target: str  # "<= 1.10", ">= 1.8" or "info"
+    note: str = ""  # info rows: extra figure; missed rows: what dominates
+
+    @property
+    def met(self) -> bool | None:
+        if self.target.startswith("<="):
+            return self.ratio <= float(self.target[2:])
+        if self.target.startswith(">="):
+            return self.ratio >= float(self.target[2:])
+        return None
+
+    @property
+    def verdict(self) -> str:
+        if self.met is None:
+            return self.note or "-"
+        if self.met:
+            return "met"
+        bound = float(self.target[2:])
+        return f"MISSED by {100 * abs(self.ratio - bound) / bound:.0f}%"
+
+    def cells(self) -> tuple[str, ...]:
+        return (self.figure, self.harness, self.baseline, f"{self.ratio:.3f}", self.target, self.verdict)
+
+
+SUMMARY_HEADER = ("figure", "harness", "baseline", "ratio", "target", "verdict")
 
 
 def loop_dominant(fig: Figures) -> str:
     groups = dict(fig.profile.groups)
-    groups.pop("physics (stepSimulation)")
-    name, seconds = max(groups.items(), key=lambda kv: kv[1])
-    return f"largest non-physics share of the profile: {name}, {100 * seconds / fig.profile.total_s:.0f}%"
+    physics = groups.pop("physics (stepSimulation)")
+    ranked = sorted(groups.items(), key=lambda kv: kv[1], reverse=True)[:3]
+    total = fig.profile.total_s
+    parts = ", ".join(f"{name} {100 * sec / total:.0f}%" for name, sec in ranked)
+    per_step = fig.loop.overhead_us_per_control_step()
+    return (
+        f"the harness adds {per_step:.0f} us of Python/numpy per control step to identical physics; "
+        f"in the profile physics is {100 * physics / total:.0f}% and the largest other shares are {parts}"
+    )
 
 
 def frame_dominant(fig: FrameFigure) -> str:
-    render_extra = fig.ms("render") - fig.ms("bare")
     parts = {
-        "RGBA->BGR conversion in FrameRenderer": render_extra,
+        "RGBA->BGR conversion in FrameRenderer": fig.ms("render") - fig.ms("bare"),
         "overlay drawing": fig.ms("overlay"),
         "recorder bookkeeping (records, camera, queue)": fig.ms("capture") - fig.ms("render") - fig.ms("overlay"),
     }
     name, ms = max(parts.items(), key=lambda kv: kv[1])
-    return f"{name}, {ms:.2f} ms of the {fig.ms('capture') - fig.ms('bare'):.2f} ms extra"
+    return f"{name}: {ms:.2f} ms of the {fig.ms('capture') - fig.ms('bare'):.2f} ms the capture adds to the bare render"
 
 
 def batch_dominant(fig: BatchFigure, cores: int) -> str:
-    runs = fig.of(cores)
-    wall = median([r.wall_s for r in runs])
-    ideal = median([r.busy_s for r in runs]) / cores
-    one = fig.of(1)
+    many, one = fig.of(cores), fig.of(1)
+    wall = median([r.wall_s for r in many])
+    ideal = median([r.busy_s for r in many]) / cores
     serial = median([r.wall_s - r.busy_s for r in one])
+    slowdown = median([r.busy_s for r in many]) / median([r.busy_s for r in one])
     return (
-        f"with {cores} workers the batch took {wall:.1f} s against {ideal:.1f} s of trial work per worker; "
-        f"the 1-worker batch spends {serial:.1f} s outside trials (prebuild, calibration check, tables), "
-        f"and each spawned worker re-imports the harness; the trials themselves ran "
-        f"{median([r.busy_s for r in runs]) / median([r.busy_s for r in one]):.2f}x slower each in parallel"
+        f"with {cores} workers the batch took {wall:.1f} s for {ideal:.1f} s of trial work per worker "
+        f"(the rest: spawning workers that re-import the harness, the parent's prebuild/calibration check/tables, "
+        f"{serial:.1f} s outside trials even with 1 worker); each trial ran {slowdown:.2f}x slower with {cores} "
+        "running at once (shared cores, caches and memory bandwidth, and any other load on the machine)"
     )
 
 
-def summary_rows(f: Figures) -> list[tuple[str, str, str, str, str, str]]:
-    """(figure, harness, baseline, ratio, target, verdict)."""
+def summary_rows(f: Figures) -> list[Row]:
     loop, frames, batch, mem, rtf = f.loop, f.frames, f.batch, f.memory, f.rtf
     cores = f.ctx.cores
-    r_loop = loop.ratio(loop.serpenoid)
-    r_replay = loop.ratio(loop.replay)
-    speedup = batch.speedup(cores)
+    harness_loop = f"{median([t.loop_s for t in loop.harness]):.3f} s"
     return [
-        (
-            "1. trial loop, world build excluded (harness / raw serpenoid loop)",
-            f"{median([t.loop_s for t in loop.harness]):.3f} s",
-            f"{median([t.loop_s for t in loop.serpenoid]):.3f} s",
-            f"{r_loop:.3f}",
-            f"<= {TARGET_LOOP_RATIO:.2f}",
-            verdict(r_loop <= TARGET_LOOP_RATIO, f"{100 * (r_loop - TARGET_LOOP_RATIO):.1f} points over; {loop_dominant(f)}"),
-        ),
-        (
-            "1b. same, baseline replays the harness's own commands (identical physics)",
-            f"{median([t.loop_s for t in loop.harness]):.3f} s",
-            f"{median([t.loop_s for t in loop.replay]):.3f} s",
-            f"{r_replay:.3f}",
-            f"<= {TARGET_LOOP_RATIO:.2f}",
-            verdict(r_replay <= TARGET_LOOP_RATIO, f"{100 * (r_replay - TARGET_LOOP_RATIO):.1f} points over; {loop_dominant(f)}"),
-        ),
-        (
-            "1c. trial incl. world build (harness / raw serpenoid)",
-            f"{median([t.total_s for t in loop.harness]):.3f} s",
-            f"{median([t.total_s for t in loop.serpenoid]):.3f} s",
-            f"{loop.ratio(loop.serpenoid, include_build=True):.3f}",
-            "info",
-            "-",
-        ),
-        (
-            f"2. video frame {frames.width}x{frames.height} (capture / bare getCameraImage)",
-            f"{frames.ms('capture'):.2f} ms",
-            f"{frames.ms('bare'):.2f} ms",
-            f"{frames.ratio:.3f}",
-            f"<= {TARGET_FRAME_RATIO:.2f}",
-            verdict(frames.ratio <= TARGET_FRAME_RATIO, f"{100 * (frames.ratio - TARGET_FRAME_RATIO):.1f} points over; dominated by {frame_dominant(frames)}"),
-        ),
-        (
-            f"3. batch throughput ({cores} workers / 1 worker)",
-            f"{batch.rate(cores):.1f} trials/min",
-            f"{batch.rate(1):.1f} trials/min",
-            f"{speedup:.2f}",
-            f">= {TARGET_BATCH_SPEEDUP:.1f}",
-            verdict(speedup >= TARGET_BATCH_SPEEDUP, f"{TARGET_BATCH_SPEEDUP - speedup:.2f} short; {batch_dominant(batch, cores)}"),
-        ),
-        (
-            "4. peak RSS, recycled workers (last / first trial)",
-            f"{mem.recycled.peak_mib(-1):.1f} MiB",
-            f"{mem.recycled.peak_mib(0):.1f} MiB",
-            f"{mem.recycled.ratio:.3f}",
-            f"<= {TARGET_MEMORY_RATIO:.2f}",
-            verdict(mem.recycled.ratio <= TARGET_MEMORY_RATIO, f"{100 * (mem.recycled.ratio - TARGET_MEMORY_RATIO):.1f} points over; growth {mem.recycled.growth_mib_per_trial():.2f} MiB/trial"),
-        ),
-        (
-            "4b. peak RSS, one long-lived process (last / first trial)",
-            f"{mem.long_lived.peak_mib(-1):.1f} MiB",
-            f"{mem.long_lived.peak_mib(0):.1f} MiB",
-            f"{mem.long_lived.ratio:.3f}",
-            "info (the leak)",
-            f"{mem.long_lived.growth_mib_per_trial():.2f} MiB/trial",
-        ),
-        (
-            f"5. real-time factor, {rtf.duration_s:g} s trial (no video / video)",
-            f"{rtf.rtf(False):.2f}x",
-            f"{rtf.rtf(True):.2f}x",
-            f"{rtf.rtf(False) / rtf.rtf(True):.2f}",
-            "info",
-            "-",
-        ),
+        Row("1. trial loop, world build excluded (harness / raw serpenoid loop)", harness_loop,
+            f"{median([t.loop_s for t in loop.serpenoid]):.3f} s", loop.ratio(loop.serpenoid), f"<= {TARGET_LOOP_RATIO:.2f}",
+            loop_dominant(f)),
+        Row("1b. same, raw loop replays the harness's own commands (identical physics)", harness_loop,
+            f"{median([t.loop_s for t in loop.replay]):.3f} s", loop.ratio(loop.replay), f"<= {TARGET_LOOP_RATIO:.2f}",
+            loop_dominant(f)),
+        Row("1c. trial incl. world build (harness / raw serpenoid)", f"{median([t.total_s for t in loop.harness]):.3f} s",
+            f"{median([t.total_s for t in loop.serpenoid]):.3f} s", loop.ratio(loop.serpenoid, include_build=True), "info"),
+        Row(f"2. video frame {frames.width}x{frames.height} (capture / bare getCameraImage)", f"{frames.ms('capture'):.2f} ms",
+            f"{frames.ms('bare'):.2f} ms", frames.ratio, f"<= {TARGET_FRAME_RATIO:.2f}", frame_dominant(frames)),
+        Row(f"3. batch throughput ({cores} workers / 1 worker)", f"{batch.rate(cores):.1f} trials/min",
+            f"{batch.rate(1):.1f} trials/min", batch.speedup(cores), f">= {TARGET_BATCH_SPEEDUP:.1f}", batch_dominant(batch, cores)),
+        Row("4. peak RSS, recycled workers (last / first trial)", f"{mem.recycled.peak_mib(-1):.1f} MiB",
+            f"{mem.recycled.peak_mib(0):.1f} MiB", mem.recycled.ratio, f"<= {TARGET_MEMORY_RATIO:.2f}",
+            f"growth {mem.recycled.growth_mib_per_trial():.2f} MiB per trial within a worker"),
+        Row("4b. peak RSS, recycled workers (largest / first trial)", f"{mem.recycled.max_mib:.1f} MiB",
+            f"{mem.recycled.peak_mib(0):.1f} MiB", mem.recycled.max_mib / mem.recycled.peak_mib(0), "info",
+            f"worst case: a worker's {RECYCLE_EVERY}th trial"),
+        Row("4c. peak RSS, one long-lived process (last / first trial)", f"{mem.long_lived.peak_mib(-1):.1f} MiB",
+            f"{mem.long_lived.peak_mib(0):.1f} MiB", mem.long_lived.ratio, "info",
+            f"the leak: {mem.long_lived.growth_mib_per_trial():.2f} MiB per trial"),
+        Row(f"5. real-time factor, {rtf.duration_s:g} s trial (no video / video)", f"{rtf.rtf(False):.2f}x",
+            f"{rtf.rtf(True):.2f}x", rtf.rtf(False) / rtf.rtf(True), "info",
+            f"video costs {rtf.in_trial_ms_per_frame():.1f} ms per frame in the trial"),
     ]
+
+
+def missed_notes(rows: Sequence[Row]) -> list[str]:
+    return [f"{row.figure}: {row.verdict} (ratio {row.ratio:.3f}, target {row.target}); {row.note}" for row in rows if row.met is False]
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -872,9 +875,6 @@ def text_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
     fmt = lambda row: "  ".join(str(c).ljust(w) for c, w in zip(row, widths))  # noqa: E731
     return "\n".join([fmt(header), fmt(["-" * w for w in widths]), *[fmt(r) for r in rows]])
-
-
-SUMMARY_HEADER = ("figure", "harness", "baseline", "ratio", "target", "verdict")
 
 
 def details(f: Figures) -> str:
@@ -974,6 +974,7 @@ def details(f: Figures) -> str:
 
 
 def results_markdown(f: Figures, info: dict[str, str]) -> str:
+    rows = summary_rows(f)
     head = [
         "# Benchmark results",
         "",
@@ -981,13 +982,18 @@ def results_markdown(f: Figures, info: dict[str, str]) -> str:
         "",
         markdown_table(("", ""), list(info.items())),
         "",
-        f"Load average (1 min) at start {f.load[0]:.2f}, at end {f.load[1]:.2f} (other simulations on the machine slow every figure).",
+        f"Load average (1 min) at start {f.load[0]:.2f}, at end {f.load[1]:.2f}; as each figure started: "
+        + ", ".join(f"{name}: {value:.2f}" for name, value in f.loads.items())
+        + f" (on {f.ctx.cores} cores; other simulations running at the same time slow every figure, figure 3 most).",
         "",
         "## Summary",
         "",
-        markdown_table(SUMMARY_HEADER, summary_rows(f)),
+        markdown_table(SUMMARY_HEADER, [row.cells() for row in rows]),
         "",
     ]
+    notes = missed_notes(rows)
+    if notes:
+        head += ["### Targets missed: by how much, and what dominates", ""] + [f"- {note}" for note in notes] + [""]
     return "\n".join(head) + "\n" + details(f) + "\n"
 
 
@@ -1013,17 +1019,23 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
 def run(plan: Plan, cache_dir: Path, work_dir: Path) -> Figures:
     start, load0 = time.perf_counter(), load_average()
     ctx = prepare(cache_dir, work_dir)
+    loads: dict[str, float] = {}
+
+    def measured(name: str, figure: Callable[[Context, Plan], Any]) -> Any:
+        loads[name] = load_average()
+        return figure(ctx, plan)
+
     figures = Figures(
         plan=plan,
         ctx=ctx,
-        loop=figure_loop(ctx, plan),
-        profile=figure_profile(ctx, plan),
-        frames=figure_frames(ctx, plan),
-        batch=figure_batch(ctx, plan),
-        memory=figure_memory(ctx, plan),
-        rtf=figure_rtf(ctx, plan),
+        loop=measured("1", figure_loop),
+        profile=measured("1 (profile)", figure_profile),
+        frames=measured("2", figure_frames),
+        batch=measured("3", figure_batch),
+        memory=measured("4", figure_memory),
+        rtf=measured("5", figure_rtf),
     )
-    figures.wall_s, figures.load = time.perf_counter() - start, (load0, load_average())
+    figures.wall_s, figures.load, figures.loads = time.perf_counter() - start, (load0, load_average()), loads
     return figures
 
 
@@ -1039,7 +1051,10 @@ def main(argv: Sequence[str]) -> int:
     info = machine()
     args.results.write_text(results_markdown(figures, info), encoding="utf-8")
     say("")
-    say(text_table(SUMMARY_HEADER, summary_rows(figures)))
+    rows = summary_rows(figures)
+    say(text_table(SUMMARY_HEADER, [row.cells() for row in rows]))
+    for note in missed_notes(rows):
+        say(f"  - {note}")
     say("")
     say("trial-loop profile (top 10 by own time):")
     say(text_table(("function", "calls", "own s", "cum s"), [(n, str(c), f"{tt:.3f}", f"{ct:.3f}") for n, c, tt, ct in figures.profile.top]))

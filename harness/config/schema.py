@@ -164,10 +164,10 @@ class DorsalPlaneConfig(PlaneConfig):
 
     The dorsal admittance is stiffer and more damped than the lateral one (K 20 vs 6, B 10 vs 4):
     on flat ground the lateral undulation itself loads the pitch joints (about 0.3-1.3 N m), and
-    with the lateral gains the dorsal amplitude then wobbled by ~0.01 rad at the gait frequency,
-    enough to shift the robot's weight between links on rigid ground and cut NC's flat-ground
-    progress from 0.68 to 0.20 body lengths in 20 s. With K 20, B 10 it stays within ~0.001 rad
-    there (0.66 body lengths), and a 2 N m push on a window still bends it by 0.1 rad.
+    with the lateral gains the dorsal amplitude then wobbled by ~0.015 rad at the gait frequency,
+    enough to shift the robot's weight between links on rigid ground: NC made 0.25 body lengths
+    in 20 s on flat ground against 0.87 with both planes rigid. With K 20, B 10 the wobble is
+    ~0.001 rad and NC makes 0.83; a 2 N m push on a window still bends it by 0.1 rad.
     """
 
     nominal_amplitude_rad: float = Field(0.0, ge=0, le=math.pi / 2, description="A0 of every window [rad]")

@@ -94,7 +94,8 @@ class Snake:
     def command(self, target: np.ndarray, previous: np.ndarray, dt: float) -> np.ndarray:
         """Send set-points (joints,) [rad]; returns the slew-limited set-points actually sent."""
         step = self.cfg.speed_limit_rad_s * dt
-        sent = previous + np.clip(target - previous, -step, step)
+        limit = self.cfg.joint_limit_rad
+        sent = np.clip(previous + np.clip(target - previous, -step, step), -limit, limit)
         n = self.n_joints
         act = self.cfg.actuator
         self.client.setJointMotorControlArray(

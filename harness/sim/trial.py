@@ -66,7 +66,7 @@ def check_stability(
     limit = cfg.trial.max_link_speed_m_s
     if top > LAUNCH_HARD_FACTOR * limit:
         return f"link launched at {top:.2f} m/s (> {LAUNCH_HARD_FACTOR:g} x trial.max_link_speed_m_s = {limit})"
-    if top > limit and fast_for_s >= cfg.trial.launch_window_s:
+    if top > limit and fast_for_s >= cfg.trial.launch_window_s - 1e-9:
         return f"link launched: above trial.max_link_speed_m_s = {limit} m/s for {fast_for_s:.2f} s"
     if float(np.max(np.linalg.norm(centres[:, :2], axis=1))) > cfg.world.extent_m or float(np.min(centres[:, 2])) < -1.0:
         return f"robot out of the world (beyond world.extent_m = {cfg.world.extent_m} m)"
@@ -142,7 +142,7 @@ def run_trial(
 
         status, reason = "ok", None
         start_centroid = None
-        fast_for = 0.0
+        fast_steps = 0
         k = 0
         limit = cfg.trial.wall_time_limit_s
         for k in range(steps + 1):
@@ -166,8 +166,8 @@ def run_trial(
                 ts[f"{plane}_absition"][k] = ps.absition
                 ts[f"{plane}_mode"][k] = np.where(ps.window_id >= 0, ps.mode, -1)
                 ts[f"{plane}_window_id"][k] = ps.window_id
-            fast_for = fast_for + dt if speeds.max() > cfg.trial.max_link_speed_m_s else 0.0
-            problem = check_stability(q, qd, centres, speeds, cfg, fast_for)
+            fast_steps = fast_steps + 1 if speeds.max() > cfg.trial.max_link_speed_m_s else 0
+            problem = check_stability(q, qd, centres, speeds, cfg, fast_steps * dt)
             if problem is None and time.perf_counter() - wall0 > limit:
                 problem = f"time limit: wall clock beyond trial.wall_time_limit_s = {limit} s"
             if problem is not None:
