@@ -34,6 +34,13 @@ class SkinConfig(Strict):
     anisotropic friction scales the friction coefficient along each local axis; the skin's
     coefficients map as: x -> friction * along_ratio, y and z -> friction. Bullet combines two
     bodies' coefficients by multiplication, so skin 0.9 on ground 1.0 gives 0.9.
+
+    Contacts of the skin are compliant (a spring-damper normal law instead of PyBullet's rigid
+    contact): the real robot wears a padded skin, and with rigid contacts a body squeezed between
+    static rocks by its own motors was resolved by pushing joints through their limits (up to
+    2.4 rad on a +-1.57 rad joint) and 5-34 m/s contact pops. At 3e4 N/m a module's weight
+    compresses the skin by 0.07 mm; in the same 120 s rock-pile trial no joint left its range
+    and links stayed below 2.1 m/s.
     """
 
     friction: float = Field(0.9, gt=0, le=5, description="lateral friction coefficient across the body [-]")
@@ -43,6 +50,12 @@ class SkinConfig(Strict):
     rolling_friction: float = Field(0.0, ge=0, le=1, description="rolling friction coefficient [m]")
     spinning_friction: float = Field(0.001, ge=0, le=1, description="spinning (torsional) friction coefficient [m]")
     restitution: float = Field(0.0, ge=0, le=1, description="coefficient of restitution [-]")
+    contact_stiffness_n_m: float = Field(
+        3.0e4, gt=0, description="normal stiffness of the padded skin's contacts [N/m]"
+    )
+    contact_damping_n_s_m: float = Field(
+        150.0, ge=0, description="normal damping of the skin's contacts (~critical for one module) [N s/m]"
+    )
 
 
 class ActuatorConfig(Strict):

@@ -81,6 +81,8 @@ class Snake:
                 rollingFriction=skin.rolling_friction,
                 spinningFriction=skin.spinning_friction,
                 restitution=skin.restitution,
+                contactStiffness=skin.contact_stiffness_n_m,
+                contactDamping=skin.contact_damping_n_s_m,
                 linearDamping=0.0,
                 angularDamping=0.0,
             )

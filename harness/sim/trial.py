@@ -45,6 +45,8 @@ class TrialResult:
 
 
 LAUNCH_HARD_FACTOR = 4.0
+JOINT_LIMIT_TOLERANCE_RAD = 0.2
+"""A joint this far beyond its range went through its mechanical stop: the solver gave way."""
 
 
 def check_stability(
@@ -59,6 +61,9 @@ def check_stability(
     """
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(centres))):
         return "NaN in the robot's state"
+    beyond = float(np.max(np.abs(q))) - cfg.snake.joint_limit_rad
+    if beyond > JOINT_LIMIT_TOLERANCE_RAD:
+        return f"joint through its limit by {beyond:.2f} rad (> {JOINT_LIMIT_TOLERANCE_RAD} rad)"
     fastest = float(np.max(np.abs(qd)))
     if fastest >= JOINT_SPEED_FAILURE:
         return f"joint speed at PyBullet's clamp ({fastest:.1f} rad/s)"
