@@ -372,10 +372,10 @@ def test_flat_ground_serpenoid_moves_half_a_body_length_and_needs_anisotropy(fla
 
 @pytest.mark.xfail(
     strict=True,
-    reason="PyBullet's anisotropic friction is not rotation invariant (default cone friction): "
-    "the same gait makes 0.67 body lengths head-first in 20 s at heading 0 (and pi/2, pi) but "
-    "~0.02 at heading pi/4, drifting sideways; with enableConeFriction=0 it goes head first at "
-    "every heading, 0.87-1.30 depending on the heading",
+    reason="PyBullet's anisotropic friction is not rotation invariant: with cone friction (PyBullet's "
+    "default) the same gait made 0.67 body lengths head-first in 20 s at heading 0 but ~0.02 at "
+    "heading pi/4; with it off (the harness's setting) the robot goes head first at every heading, "
+    "but 0.87 body lengths at heading 0 against 1.31 at pi/4",
 )
 def test_flat_ground_progress_does_not_depend_on_heading(flat_anisotropic, tmp_path, record_property):
     turned = flat_ground_run(tmp_path, SkinConfig().along_ratio, heading=math.pi / 4)
