@@ -61,6 +61,41 @@ def config_hash(cfg: ExperimentConfig, spec: TrialSpec) -> str:
     return canonical_hash({"v": RECORD_VERSION, "cfg": payload, "controller": spec.controller, "pose": spec.pose, "repeat": spec.repeat})
 
 
+def _flatten(data, prefix: str = "") -> dict:
+    out = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def check_same_experiment(cfg: ExperimentConfig, out_dir: Path) -> None:
+    """Refuse to mix trials of different configs in one folder (finished results would be lost).
+
+    Extending a batch (more poses, repeats or controllers) or changing video settings is fine."""
+    from harness.config.load import load_experiment
+
+    resolved = out_dir / "config.resolved.yaml"
+    if not resolved.exists() or not (out_dir / "trials").is_dir():
+        return
+    try:
+        old = load_experiment(resolved)
+    except HarnessError:
+        return
+    before = _flatten(old.model_dump(mode="json", exclude=_HASH_EXCLUDE))
+    after = _flatten(cfg.model_dump(mode="json", exclude=_HASH_EXCLUDE))
+    changed = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k))
+    if changed:
+        shown = ", ".join(changed[:4]) + (f" and {len(changed) - 4} more" if len(changed) > 4 else "")
+        raise HarnessError(
+            f"{out_dir}: holds trials of a different config ({shown} changed); "
+            "use --fresh to replace them, or --out for a new folder"
+        )
+
+
 def plan_trials(cfg: ExperimentConfig, video: bool) -> list[TrialSpec]:
     """Every trial of the experiment, pose-major so early results cover every controller."""
     specs = []
@@ -244,6 +279,8 @@ def run_batch(
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     out_dir = Path(out_dir)
     workers = max(1, workers or os.cpu_count() or 1)
+    if not fresh:
+        check_same_experiment(cfg, out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         if fresh and (out_dir / "trials").exists():

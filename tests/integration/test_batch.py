@@ -207,3 +207,13 @@ def test_run_cli_bad_input_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.endswith("trial.poses: must be >= 1 (got 0)") and "\n" not in err
     assert not (tmp_path / "x").exists()
+
+
+def test_a_different_config_does_not_overwrite_finished_trials(first_batch, cache_dir, capsys):
+    _, out, _ = first_batch
+    before = {p: p.stat().st_mtime_ns for p in out.glob("trials/*/trial.json")}
+    code = main(["--cache-dir", str(cache_dir), "run", str(ROOT / "configs" / "rock_pile.yaml"), "--out", str(out), "--no-video",
+                 *[a for s in SMALL for a in ("--set", s)], "--set", "snake.skin.friction=0.5"])  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "holds trials of a different config (snake.skin.friction changed)" in err
+    assert before == {p: p.stat().st_mtime_ns for p in out.glob("trials/*/trial.json")}
