@@ -31,7 +31,7 @@ _IGNORED_PLANE_FIELDS = {"absition_thresholds_rad_s", "friction_offset_rad"}
 
 def calibration_key(cfg: ExperimentConfig) -> str:
     planes = {
-        name: cfg.controller.__dict__[name].model_dump(mode="json", exclude=_IGNORED_PLANE_FIELDS)
+        name: getattr(cfg.controller, name).model_dump(mode="json", exclude=_IGNORED_PLANE_FIELDS)
         for name in ("lateral", "dorsal")
     }
     payload = {

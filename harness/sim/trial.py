@@ -93,8 +93,6 @@ def run_trial(
     duration_s: float | None = None,
 ) -> TrialResult:
     """Run one trial. `video_dir` set = record video there. Raises only on setup errors."""
-    from harness.worlds import World  # noqa: F401  (import error surfaces before any work)
-
     wall0 = time.perf_counter()
     duration = cfg.trial.duration_s if duration_s is None else duration_s
     dt = 1.0 / cfg.trial.control_rate_hz
