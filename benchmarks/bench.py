@@ -22,8 +22,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import cProfile
+import dataclasses
 import datetime as dt
-import io
 import itertools
 import json
 import multiprocessing as mp
@@ -53,7 +53,7 @@ from harness.outputs.render import FollowCamera, FrameRenderer, draw_overlay, re
 from harness.outputs.video import VideoRecorder
 from harness.sim import trial as trial_module
 from harness.sim.calibration import friction_offsets
-from harness.sim.quiet import pybullet
+from harness.sim.quiet import c_stdout_silenced, pybullet
 from harness.sim.scene import Scene, build_scene, draw_pose, jitter_pose, lay_snake
 from harness.sim.trial import TrialResult
 from harness.worlds import world_recipe
@@ -69,6 +69,8 @@ TARGET_LOOP_RATIO = 1.10
 TARGET_FRAME_RATIO = 1.10
 TARGET_BATCH_SPEEDUP = 1.8
 TARGET_MEMORY_RATIO = 1.10
+BUSY_CORES = 0.25
+"""Other processes using more than this many cores make the figures unreliable (noted in the report)."""
 
 
 @dataclass(frozen=True)
@@ -155,6 +157,11 @@ def load_average() -> float:
     return os.getloadavg()[0]
 
 
+def other_cpu(seconds: float = 1.0) -> float:
+    """CPU used by other processes over `seconds` while this one sleeps [cores]."""
+    return psutil.cpu_percent(interval=seconds) / 100.0 * (os.cpu_count() or 1)
+
+
 def settle_steps(cfg: ExperimentConfig) -> int:
     """Control steps of the settle phase, exactly as `run_trial` counts them."""
     return int(round(cfg.trial.settle_s * cfg.trial.control_rate_hz))
@@ -177,9 +184,6 @@ class Commands:
 
     positions: list[list[float]]
     velocities: list[list[float]]
-
-    def __len__(self) -> int:
-        return len(self.positions)
 
 
 @contextlib.contextmanager
@@ -214,12 +218,12 @@ def harness_trial(ctx: Context, duration_s: float, video_dir: Path | None = None
     return TrialTiming(total, builds[0]), result
 
 
-def slew_limited(targets: np.ndarray, max_step: float, dt_s: float) -> Commands:
+def slew_limited(targets: np.ndarray, max_step: float, limit: float, dt_s: float) -> Commands:
     """What `Snake.command` would send for these targets, from rest at zero."""
     sent = np.zeros_like(targets)
     previous = np.zeros(targets.shape[1])
     for k, target in enumerate(targets):
-        sent[k] = previous + np.clip(target - previous, -max_step, max_step)
+        sent[k] = np.clip(previous + np.clip(target - previous, -max_step, max_step), -limit, limit)
         previous = sent[k]
     velocities = np.diff(sent, axis=0, prepend=np.zeros((1, targets.shape[1]))) / dt_s
     return Commands(sent.tolist(), velocities.tolist())
@@ -237,7 +241,7 @@ def serpenoid_commands(ctx: Context, control_steps: int) -> Commands:
         if plane.enabled:
             wave = plane.offset + plane.a0 * np.sin(plane.eta * plane.s[None, :] - plane.omega * t[:, None] + plane.phase)
             theta[settle:, joints] = np.clip(wave, -plane.joint_limit, plane.joint_limit)
-    return slew_limited(theta, cfg.snake.speed_limit_rad_s * dt_s, dt_s)
+    return slew_limited(theta, cfg.snake.speed_limit_rad_s * dt_s, cfg.snake.joint_limit_rad, dt_s)
 
 
 def replay_commands(ctx: Context, setpoints: np.ndarray) -> Commands:
@@ -324,13 +328,13 @@ def figure_loop(ctx: Context, plan: Plan) -> LoopFigure:
     deviation = float(np.max(np.abs(centroid - result.timeseries["centroid"][-1])))
     fig.replay_identical, fig.replay_deviation_m = deviation == 0.0, deviation
     fig.serpenoid.append(raw_trial(ctx, serpenoid)[0])
-    variants: list[tuple[str, Callable[[], None]]] = [
-        ("harness", lambda: fig.harness.append(harness_trial(ctx, plan.loop_s)[0])),
-        ("serpenoid", lambda: fig.serpenoid.append(raw_trial(ctx, serpenoid)[0])),
-        ("replay", lambda: fig.replay.append(raw_trial(ctx, replay)[0])),
+    variants: list[Callable[[], None]] = [
+        lambda: fig.harness.append(harness_trial(ctx, plan.loop_s)[0]),
+        lambda: fig.serpenoid.append(raw_trial(ctx, serpenoid)[0]),
+        lambda: fig.replay.append(raw_trial(ctx, replay)[0]),
     ]
     for run in range(1, plan.runs):
-        for _, measure in rotated(variants, run):
+        for measure in rotated(variants, run):
             measure()
     say(
         f"    harness loop {median([t.loop_s for t in fig.harness]):.3f} s, raw serpenoid "
@@ -400,8 +404,8 @@ def figure_profile(ctx: Context, plan: Plan) -> ProfileFigure:
     try:
         profiler.enable()
         trial_module.run_trial(ctx.cfg, CONTROLLER, ctx.pose, ctx.seeds(), ctx.offset_pair(), ctx.cache_dir, duration_s=plan.loop_s)
-        profiler.disable()
     finally:
+        profiler.disable()
         trial_module.build_scene = original
     stats = pstats.Stats(profiler).stats  # type: ignore[attr-defined]
     total = _cumtime(stats, "sim/trial.py", "run_trial")
@@ -537,7 +541,7 @@ def one_batch(ctx: Context, cfg: ExperimentConfig, workers: int) -> BatchRun:
     out_dir = ctx.scratch()
     try:
         start = time.perf_counter()
-        with contextlib.redirect_stdout(io.StringIO()):
+        with c_stdout_silenced():  # run_batch prints its tables; fd-level, as 1 worker runs in-process
             run_batch(cfg, out_dir, workers=workers, video=False, cache_dir=ctx.cache_dir, plots=False)
         wall = time.perf_counter() - start
         walls = trial_walls(out_dir)
@@ -625,14 +629,19 @@ class MemorySeries:
     def max_mib(self) -> float:
         return max(r["peak"] for r in self.records) / MIB
 
+    def worst_task(self) -> int:
+        """Which trial of its worker (1 = the worker's first) had the largest peak."""
+        return int(max(self.records, key=lambda r: r["peak"])["task"])
+
     @property
     def workers(self) -> int:
         return len({r["pid"] for r in self.records})
 
     def growth_mib_per_trial(self) -> float:
-        """Slope of peak RSS over the trials of one process (least squares) [MiB/trial]."""
+        """Slope of peak RSS over the n-th trial a process runs (least squares) [MiB/trial]."""
+        tasks = np.array([r["task"] for r in self.records], dtype=float)
         peaks = np.array([r["peak"] / MIB for r in self.records])
-        return float(np.polyfit(np.arange(len(peaks)), peaks, 1)[0])
+        return float(np.polyfit(tasks, peaks, 1)[0])
 
 
 def peak_list(series: MemorySeries) -> str:
@@ -754,7 +763,7 @@ class Figures:
     rtf: RtfFigure
     wall_s: float = 0.0
     load: tuple[float, float] = (0.0, 0.0)
-    loads: dict[str, float] = field(default_factory=dict)  # 1-min load average as each figure started
+    loads: dict[str, float] = field(default_factory=dict)  # cores other processes used as each figure started
 
 
 @dataclass(frozen=True)
@@ -767,6 +776,7 @@ class Row:
     ratio: float
     target: str  # "<= 1.10", ">= 1.8" or "info"
     note: str = ""  # info rows: extra figure; missed rows: what dominates
+    busy: float = 0.0  # cores other processes used as the figure started
 
     @property
     def met(self) -> bool | None:
@@ -830,6 +840,11 @@ def batch_dominant(fig: BatchFigure, cores: int) -> str:
 
 
 def summary_rows(f: Figures) -> list[Row]:
+    rows = _rows(f)
+    return [dataclasses.replace(row, busy=f.loads.get(row.figure[0], 0.0)) for row in rows]
+
+
+def _rows(f: Figures) -> list[Row]:
     loop, frames, batch, mem, rtf = f.loop, f.frames, f.batch, f.memory, f.rtf
     cores = f.ctx.cores
     harness_loop = f"{median([t.loop_s for t in loop.harness]):.3f} s"
@@ -851,7 +866,7 @@ def summary_rows(f: Figures) -> list[Row]:
             f"growth {mem.recycled.growth_mib_per_trial():.2f} MiB per trial within a worker"),
         Row("4b. peak RSS, recycled workers (largest / first trial)", f"{mem.recycled.max_mib:.1f} MiB",
             f"{mem.recycled.peak_mib(0):.1f} MiB", mem.recycled.max_mib / mem.recycled.peak_mib(0), "info",
-            f"worst case: a worker's {RECYCLE_EVERY}th trial"),
+            f"the largest is trial {mem.recycled.worst_task()} of its worker (at most {RECYCLE_EVERY})"),
         Row("4c. peak RSS, one long-lived process (last / first trial)", f"{mem.long_lived.peak_mib(-1):.1f} MiB",
             f"{mem.long_lived.peak_mib(0):.1f} MiB", mem.long_lived.ratio, "info",
             f"the leak: {mem.long_lived.growth_mib_per_trial():.2f} MiB per trial"),
@@ -862,7 +877,15 @@ def summary_rows(f: Figures) -> list[Row]:
 
 
 def missed_notes(rows: Sequence[Row]) -> list[str]:
-    return [f"{row.figure}: {row.verdict} (ratio {row.ratio:.3f}, target {row.target}); {row.note}" for row in rows if row.met is False]
+    notes = []
+    for row in rows:
+        if row.met is False:
+            busy = (
+                f" Other processes were using {row.busy:.1f} cores when this figure started, so it is not a clean measurement."
+                if row.busy > BUSY_CORES else ""
+            )
+            notes.append(f"{row.figure}: {row.verdict} (ratio {row.ratio:.3f}, target {row.target}); {row.note}.{busy}")
+    return notes
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -982,9 +1005,10 @@ def results_markdown(f: Figures, info: dict[str, str]) -> str:
         "",
         markdown_table(("", ""), list(info.items())),
         "",
-        f"Load average (1 min) at start {f.load[0]:.2f}, at end {f.load[1]:.2f}; as each figure started: "
+        f"Load average (1 min) at start {f.load[0]:.2f}, at end {f.load[1]:.2f}. Cores used by other processes "
+        "(sampled for 1 s while the benchmark slept) as each figure started: "
         + ", ".join(f"{name}: {value:.2f}" for name, value in f.loads.items())
-        + f" (on {f.ctx.cores} cores; other simulations running at the same time slow every figure, figure 3 most).",
+        + f" (of {f.ctx.cores}). Other simulations running at the same time slow every figure, figure 3 most.",
         "",
         "## Summary",
         "",
@@ -1022,7 +1046,9 @@ def run(plan: Plan, cache_dir: Path, work_dir: Path) -> Figures:
     loads: dict[str, float] = {}
 
     def measured(name: str, figure: Callable[[Context, Plan], Any]) -> Any:
-        loads[name] = load_average()
+        loads[name] = other_cpu()
+        if loads[name] > BUSY_CORES:
+            say(f"    note: other processes use {loads[name]:.1f} cores right now; figure {name} will be slowed")
         return figure(ctx, plan)
 
     figures = Figures(

@@ -195,7 +195,8 @@ def _git_commit() -> str | None:
         )
         commit = out.stdout.strip() if out.returncode == 0 else None
         dirty = subprocess.run(
-            ["git", "status", "--porcelain"], cwd=Path(__file__).resolve().parent, capture_output=True, text=True, timeout=5
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=Path(__file__).resolve().parent, capture_output=True, text=True, timeout=5,
         )
         if commit and dirty.returncode == 0 and dirty.stdout.strip():
             commit += "+dirty"
