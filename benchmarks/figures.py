@@ -1,0 +1,1112 @@
+"""The measurements behind `benchmarks/bench.py` (run that script; see README.md).
+
+Figures, all on the default rock pile (configs/rock_pile.yaml, 350 rocks):
+
+1. trial loop overhead: `run_trial` (controller DS) against a raw PyBullet loop on the same
+   world, snake, pose and number of physics steps (settle included on both sides), world
+   building excluded from both (also shown included);
+2. cost of one video frame: `VideoRecorder.capture` against one bare `getCameraImage`;
+3. batch throughput: `run_batch` with 1 worker against as many workers as cores;
+4. peak RSS per trial of a long-lived process against the runner's recycled workers;
+5. real-time factor of a default trial with and without video.
+
+Every timed figure is a median over several runs, run in rotating order so that load from
+other processes spreads over all of them. Writes benchmarks/RESULTS.md and prints the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import cProfile
+import dataclasses
+import datetime as dt
+import itertools
+import json
+import multiprocessing as mp
+import os
+import platform
+import pstats
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Callable, Iterator, Sequence
+
+import numpy as np
+import psutil
+
+from harness.batch.runner import RECYCLE_EVERY, execute_trial, plan_trials, run_batch
+from harness.batch.seeds import TrialSeeds, trial_seeds, world_seed
+from harness.config.load import load_experiment
+from harness.config.schema import ExperimentConfig
+from harness.control.build import controller_params
+from harness.outputs.render import FollowCamera, FrameRenderer, draw_overlay, renderer_flag
+from harness.outputs.video import VideoRecorder
+from harness.sim import trial as trial_module
+from harness.sim.calibration import friction_offsets
+from harness.sim.quiet import c_stdout_silenced, pybullet
+from harness.sim.scene import Scene, build_scene, draw_pose, jitter_pose, lay_snake
+from harness.sim.trial import TrialResult
+from harness.worlds import world_recipe
+
+BENCH_DIR = Path(__file__).resolve().parent
+REPO = BENCH_DIR.parent
+CONFIG = REPO / "configs" / "rock_pile.yaml"
+RESULTS = BENCH_DIR / "RESULTS.md"
+CONTROLLER = "DS"
+MIB = 1024.0 * 1024.0
+
+TARGET_LOOP_RATIO = 1.10
+TARGET_FRAME_RATIO = 1.10
+TARGET_BATCH_SPEEDUP = 1.8
+TARGET_MEMORY_RATIO = 1.10
+BUSY_CORES = 0.25
+"""Other processes using more than this many cores make the figures unreliable (noted in the report)."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Sizes of one benchmark run."""
+
+    name: str
+    runs: int  # repeats of every single-process timing (medians over these)
+    loop_s: float  # simulated seconds of figure 1 and of the profile
+    frames: int  # frames per timing round of figure 2
+    batch_overrides: tuple[str, ...]
+    batch_runs: int
+    memory_overrides: tuple[str, ...]  # must plan >= 40 trials
+    rtf_s: float | None  # simulated seconds of figure 5; None = the config's duration
+    rtf_runs: int
+
+
+FULL = Plan(
+    name="full",
+    runs=5,
+    loop_s=20.0,
+    frames=60,
+    batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
+    batch_runs=3,
+    memory_overrides=("trial.duration_s=2", "trial.poses=5", "trial.repeats=2"),
+    rtf_s=None,
+    rtf_runs=3,
+)
+QUICK = Plan(
+    name="quick",
+    runs=3,
+    loop_s=10.0,
+    frames=30,
+    batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
+    batch_runs=2,
+    memory_overrides=("trial.duration_s=1", "trial.poses=5", "trial.repeats=2"),
+    rtf_s=30.0,
+    rtf_runs=2,
+)
+
+
+# ------------------------------------------------------------------------------- helpers ---
+@dataclass
+class Context:
+    """The scene every figure shares: config, caches, offsets, and the trial's identity."""
+
+    cfg: ExperimentConfig
+    cache_dir: Path
+    work_dir: Path
+    offsets: dict
+    cores: int
+    pose: int = 0
+    repeat: int = 0
+
+    def seeds(self) -> TrialSeeds:
+        return trial_seeds(self.cfg.seed, self.cfg.world.seed, self.pose, self.repeat)
+
+    def offset_pair(self) -> tuple[float, float]:
+        return float(self.offsets["lateral"]), float(self.offsets["dorsal"])
+
+    def scratch(self) -> Path:
+        return Path(tempfile.mkdtemp(dir=self.work_dir))
+
+
+def rotated(items: Sequence[Any], k: int) -> list[Any]:
+    """items rotated left by k (the order of variants changes from run to run)."""
+    k %= len(items)
+    return list(items[k:]) + list(items[:k])
+
+
+def median(values: Sequence[float]) -> float:
+    return float(statistics.median(values))
+
+
+def spread(values: Sequence[float]) -> str:
+    return f"{min(values):.3g}-{max(values):.3g}"
+
+
+def say(text: str) -> None:
+    print(text, flush=True)
+
+
+def load_average() -> float:
+    return os.getloadavg()[0]
+
+
+def other_cpu(seconds: float = 1.0) -> float:
+    """CPU used by other processes over `seconds` while this one sleeps [cores]."""
+    return psutil.cpu_percent(interval=seconds) / 100.0 * (os.cpu_count() or 1)
+
+
+def settle_steps(cfg: ExperimentConfig) -> int:
+    """Control steps of the settle phase, exactly as `run_trial` counts them."""
+    return int(round(cfg.trial.settle_s * cfg.trial.control_rate_hz))
+
+
+# ----------------------------------------------------------------------- figure 1: loop ---
+@dataclass(frozen=True)
+class TrialTiming:
+    total_s: float
+    build_s: float
+
+    @property
+    def loop_s(self) -> float:
+        return self.total_s - self.build_s
+
+
+@dataclass(frozen=True)
+class Commands:
+    """Per control step: slew-limited target positions and feed-forward velocities."""
+
+    positions: list[list[float]]
+    velocities: list[list[float]]
+
+
+@contextlib.contextmanager
+def timed_scene_builds() -> Iterator[list[float]]:
+    """Times every `build_scene` that `run_trial` makes (the harness is not modified)."""
+    original = trial_module.build_scene
+    durations: list[float] = []
+
+    def timed(*args: Any, **kwargs: Any) -> Scene:
+        start = time.perf_counter()
+        scene = original(*args, **kwargs)
+        durations.append(time.perf_counter() - start)
+        return scene
+
+    trial_module.build_scene = timed
+    try:
+        yield durations
+    finally:
+        trial_module.build_scene = original
+
+
+def harness_trial(ctx: Context, duration_s: float, video_dir: Path | None = None) -> tuple[TrialTiming, TrialResult]:
+    seeds = ctx.seeds()
+    with timed_scene_builds() as builds:
+        start = time.perf_counter()
+        result = trial_module.run_trial(
+            ctx.cfg, CONTROLLER, ctx.pose, seeds, ctx.offset_pair(), ctx.cache_dir, video_dir=video_dir, duration_s=duration_s
+        )
+        total = time.perf_counter() - start
+    if result.status != "ok":
+        say(f"  warning: harness trial {result.status}: {result.reason}")
+    return TrialTiming(total, builds[0]), result
+
+
+def slew_limited(targets: np.ndarray, max_step: float, limit: float, dt_s: float) -> Commands:
+    """What `Snake.command` would send for these targets, from rest at zero."""
+    sent = np.zeros_like(targets)
+    previous = np.zeros(targets.shape[1])
+    for k, target in enumerate(targets):
+        sent[k] = np.clip(previous + np.clip(target - previous, -max_step, max_step), -limit, limit)
+        previous = sent[k]
+    velocities = np.diff(sent, axis=0, prepend=np.zeros((1, targets.shape[1]))) / dt_s
+    return Commands(sent.tolist(), velocities.tolist())
+
+
+def serpenoid_commands(ctx: Context, control_steps: int) -> Commands:
+    """Zero during the settle, then the open-loop serpenoid at A0 of each plane (no compliance)."""
+    cfg = ctx.cfg
+    dt_s = 1.0 / cfg.trial.control_rate_hz
+    params = controller_params(cfg.snake, cfg.controller, CONTROLLER, dt_s, ctx.offset_pair())
+    settle = settle_steps(cfg)
+    theta = np.zeros((settle + control_steps, params.n_joints))
+    t = (np.arange(control_steps) + 1) * dt_s  # set-points for t + dt, as the harness sends them
+    for plane, joints in ((params.lateral, params.lateral_joints), (params.dorsal, params.dorsal_joints)):
+        if plane.enabled:
+            wave = plane.offset + plane.a0 * np.sin(plane.eta * plane.s[None, :] - plane.omega * t[:, None] + plane.phase)
+            theta[settle:, joints] = np.clip(wave, -plane.joint_limit, plane.joint_limit)
+    return slew_limited(theta, cfg.snake.speed_limit_rad_s * dt_s, cfg.snake.joint_limit_rad, dt_s)
+
+
+def replay_commands(ctx: Context, setpoints: np.ndarray) -> Commands:
+    """The exact commands a harness trial sent (its logged set-points), settle included."""
+    dt_s = 1.0 / ctx.cfg.trial.control_rate_hz
+    rest = np.zeros((settle_steps(ctx.cfg), setpoints.shape[1]))
+    sent = np.vstack([rest, setpoints[1:]])
+    previous = np.vstack([rest, setpoints[:-1]])
+    return Commands(sent.tolist(), ((sent - previous) / dt_s).tolist())
+
+
+def step_raw(client: Any, snake: Any, cfg: ExperimentConfig, commands: Commands) -> None:
+    """The baseline: one batched motor command per control step, then the physics substeps."""
+    body, joints = snake.body_id, snake.joint_indices
+    n = len(joints)
+    forces = [cfg.snake.torque_limit_nm] * n
+    kp = [cfg.snake.actuator.position_gain] * n
+    kd = [cfg.snake.actuator.velocity_gain] * n
+    send, step = client.setJointMotorControlArray, client.stepSimulation
+    substeps = range(cfg.trial.substeps)
+    for positions, velocities in zip(commands.positions, commands.velocities):
+        send(
+            body, joints, pybullet.POSITION_CONTROL, targetPositions=positions, targetVelocities=velocities,
+            forces=forces, positionGains=kp, velocityGains=kd,
+        )
+        for _ in substeps:
+            step()
+
+
+def lay_like_harness(ctx: Context, scene: Scene) -> None:
+    """The pose `run_trial` lays the snake in (same generators, same order)."""
+    seeds = ctx.seeds()
+    pose_rng, repeat_rng = seeds.pose_rng(), seeds.repeat_rng()
+    pose = jitter_pose(draw_pose(ctx.cfg, pose_rng), ctx.cfg, repeat_rng)
+    lay_snake(ctx.cfg, scene.client, scene.snake, pose, np.zeros(scene.snake.n_joints), pose_rng)
+
+
+def raw_trial(ctx: Context, commands: Commands) -> tuple[TrialTiming, np.ndarray]:
+    """Build, lay, step with `commands`, disconnect; returns the timing and the final centroid."""
+    start = time.perf_counter()
+    scene = build_scene(ctx.cfg, ctx.seeds().world, ctx.cache_dir)
+    built = time.perf_counter()
+    try:
+        lay_like_harness(ctx, scene)
+        step_raw(scene.client, scene.snake, ctx.cfg, commands)
+        centroid = scene.snake.centroid()
+    finally:
+        scene.client.disconnect()
+    return TrialTiming(time.perf_counter() - start, built - start), centroid
+
+
+@dataclass
+class LoopFigure:
+    harness: list[TrialTiming] = field(default_factory=list)
+    serpenoid: list[TrialTiming] = field(default_factory=list)
+    replay: list[TrialTiming] = field(default_factory=list)
+    physics_steps: int = 0
+    control_steps: int = 0
+    replay_identical: bool = False
+    replay_deviation_m: float = 0.0
+
+    def ratio(self, baseline: list[TrialTiming], include_build: bool = False) -> float:
+        pick = (lambda t: t.total_s) if include_build else (lambda t: t.loop_s)
+        return median([pick(t) for t in self.harness]) / median([pick(t) for t in baseline])
+
+    def overhead_us_per_control_step(self) -> float:
+        extra = median([t.loop_s for t in self.harness]) - median([t.loop_s for t in self.replay])
+        return 1e6 * extra / self.control_steps
+
+
+def figure_loop(ctx: Context, plan: Plan) -> LoopFigure:
+    say(f"[1] trial loop: run_trial vs raw loop, {plan.loop_s:g} s simulated, {plan.runs} runs (load {load_average():.2f})")
+    fig = LoopFigure()
+    timing, result = harness_trial(ctx, plan.loop_s)
+    fig.harness.append(timing)
+    setpoints = result.timeseries["setpoint"]
+    fig.control_steps = len(setpoints) - 1
+    settle = settle_steps(ctx.cfg)
+    fig.physics_steps = (settle + fig.control_steps) * ctx.cfg.trial.substeps
+    replay = replay_commands(ctx, setpoints)
+    serpenoid = serpenoid_commands(ctx, fig.control_steps)
+    timing, centroid = raw_trial(ctx, replay)
+    fig.replay.append(timing)
+    deviation = float(np.max(np.abs(centroid - result.timeseries["centroid"][-1])))
+    fig.replay_identical, fig.replay_deviation_m = deviation == 0.0, deviation
+    fig.serpenoid.append(raw_trial(ctx, serpenoid)[0])
+    variants: list[Callable[[], None]] = [
+        lambda: fig.harness.append(harness_trial(ctx, plan.loop_s)[0]),
+        lambda: fig.serpenoid.append(raw_trial(ctx, serpenoid)[0]),
+        lambda: fig.replay.append(raw_trial(ctx, replay)[0]),
+    ]
+    for run in range(1, plan.runs):
+        for measure in rotated(variants, run):
+            measure()
+    say(
+        f"    harness loop {median([t.loop_s for t in fig.harness]):.3f} s, raw serpenoid "
+        f"{median([t.loop_s for t in fig.serpenoid]):.3f} s, raw replay {median([t.loop_s for t in fig.replay]):.3f} s, "
+        f"ratio {fig.ratio(fig.serpenoid):.3f} / {fig.ratio(fig.replay):.3f}"
+    )
+    return fig
+
+
+# --------------------------------------------------------------------- profile of figure 1 ---
+def _named_forwarder(name: str, target: Callable[..., Any]) -> Callable[..., Any]:
+    """A Python function named `pybullet.<name>` that calls target: cProfile cannot see builtins
+    called through BulletClient's functools.partial, so they would vanish into their caller."""
+
+    def forward(*args: Any, **kwargs: Any) -> Any:
+        return target(*args, **kwargs)
+
+    forward.__code__ = forward.__code__.replace(co_name=f"pybullet.{name}")
+    return forward
+
+
+class NamedCallClient:
+    """Forwards to a BulletClient through one named function per PyBullet call (profiling only)."""
+
+    def __init__(self, client: Any) -> None:
+        self._client = client
+        self._calls: dict[str, Any] = {}
+
+    def __getattr__(self, name: str) -> Any:
+        if name not in self._calls:
+            attribute = getattr(self._client, name)
+            self._calls[name] = _named_forwarder(name, attribute) if callable(attribute) else attribute
+        return self._calls[name]
+
+
+@dataclass
+class ProfileFigure:
+    total_s: float
+    top: list[tuple[str, int, float, float]]  # function, calls, tottime [s], cumtime [s]
+    groups: dict[str, float]  # share of the profiled time by kind of work [s]
+
+
+def _label(key: tuple[str, int, str]) -> str:
+    filename, line, name = key
+    if name.startswith("pybullet."):
+        return name
+    path = Path(filename)
+    for root in (REPO, Path(np.__file__).parent.parent):
+        with contextlib.suppress(ValueError):
+            return f"{path.relative_to(root)}:{line}({name})"
+    return f"{path.name}:{line}({name})" if filename != "~" else name
+
+
+def _cumtime(stats: dict, file_suffix: str, name: str) -> float:
+    return sum(v[3] for k, v in stats.items() if k[0].endswith(file_suffix) and k[2] == name)
+
+
+def figure_profile(ctx: Context, plan: Plan) -> ProfileFigure:
+    """cProfile of one harness trial loop (the scene is built before profiling starts)."""
+    say(f"[1p] cProfile of the harness trial loop ({plan.loop_s:g} s simulated)")
+    scene = build_scene(ctx.cfg, ctx.seeds().world, ctx.cache_dir)
+    client = NamedCallClient(scene.client)
+    scene.client, scene.snake.client = client, client
+    original = trial_module.build_scene
+    trial_module.build_scene = lambda *args, **kwargs: scene
+    profiler = cProfile.Profile()
+    try:
+        profiler.enable()
+        trial_module.run_trial(ctx.cfg, CONTROLLER, ctx.pose, ctx.seeds(), ctx.offset_pair(), ctx.cache_dir, duration_s=plan.loop_s)
+    finally:
+        profiler.disable()
+        trial_module.build_scene = original
+    stats = pstats.Stats(profiler).stats  # type: ignore[attr-defined]
+    total = _cumtime(stats, "sim/trial.py", "run_trial")
+    ranked = sorted(stats.items(), key=lambda kv: kv[1][2], reverse=True)[:10]
+    top = [(_label(k), int(v[1]), float(v[2]), float(v[3])) for k, v in ranked]
+    physics = sum(v[2] for k, v in stats.items() if k[2] == "pybullet.stepSimulation")
+    groups = {
+        "physics (stepSimulation)": physics,
+        "controller (compliance.step)": _cumtime(stats, "control/compliance.py", "step"),
+        "robot state (Snake.joint_state + Snake.kinematics)": _cumtime(stats, "robot/snake.py", "joint_state")
+        + _cumtime(stats, "robot/snake.py", "kinematics"),
+        "motor command (Snake.command)": _cumtime(stats, "robot/snake.py", "command"),
+        "torque sensor (TorqueSensor.update)": _cumtime(stats, "robot/sensing.py", "update"),
+        "stability check (check_stability)": _cumtime(stats, "sim/trial.py", "check_stability"),
+        "loop body of run_trial (logging into arrays, bookkeeping)": sum(
+            v[2] for k, v in stats.items() if k[0].endswith("sim/trial.py") and k[2] == "run_trial"
+        ),
+    }
+    groups["rest (laying the snake, scoring, disconnect)"] = total - sum(groups.values())
+    return ProfileFigure(total, top, groups)
+
+
+# ---------------------------------------------------------------------- figure 2: frames ---
+@dataclass
+class FrameFigure:
+    wall_ms: dict[str, list[float]]
+    cpu_ms: dict[str, list[float]]
+    renderer: str
+    width: int
+    height: int
+    rocks: int
+
+    def ms(self, name: str) -> float:
+        return median(self.wall_ms[name])
+
+    @property
+    def ratio(self) -> float:
+        return self.ms("capture") / self.ms("bare")
+
+
+def time_calls(call: Callable[[], Any], n: int) -> tuple[float, float]:
+    """Mean wall and process CPU time (all threads) per call [ms]."""
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    for _ in range(n):
+        call()
+    return 1e3 * (time.perf_counter() - wall0) / n, 1e3 * (time.process_time() - cpu0) / n
+
+
+def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
+    cfg, video = ctx.cfg, ctx.cfg.video
+    say(f"[2] video frame: VideoRecorder.capture vs getCameraImage at {video.width}x{video.height}, {plan.runs} x {plan.frames} frames (load {load_average():.2f})")
+    scene = build_scene(cfg, ctx.seeds().world, ctx.cache_dir, video=True)
+    client, snake = scene.client, scene.snake
+    out_dir = ctx.scratch()
+    try:
+        lay_like_harness(ctx, scene)
+        centroid = snake.centroid()
+        centre = cfg.world.start_region.center_m
+        overview = (centre[0], centre[1], 0.0)
+        camera = FollowCamera(client, video.camera, video.width, video.height, overview)
+        view, projection = camera.view(camera.follow(0.0, centroid)), camera.projection
+        flag = renderer_flag(scene.renderer)
+        frame_renderer = FrameRenderer(client, scene.renderer, video.width, video.height)
+        lat = np.zeros(3, dtype=np.int8)
+        dor = np.zeros(3, dtype=np.int8)
+        recorder = VideoRecorder(client, video, out_dir, scene.renderer, CONTROLLER, overview_target=overview)
+        clock = itertools.count()
+        calls: dict[str, Callable[[], Any]] = {
+            "bare": lambda: client.getCameraImage(
+                video.width, video.height, viewMatrix=view, projectionMatrix=projection, renderer=flag,
+                flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            ),
+            "render": lambda: frame_renderer.render(view, projection),
+            "overlay": lambda: draw_overlay(frame_renderer.frame, 12.3, CONTROLLER, 0.45, lat, dor),
+            "capture": lambda: recorder.capture(
+                next(clock) / video.fps, snake, centroid, 0.45, lat, dor, scene.world.obstacle_ids, False
+            ),
+        }
+        for call in calls.values():
+            time_calls(call, 3)
+        wall: dict[str, list[float]] = {name: [] for name in calls}
+        cpu: dict[str, list[float]] = {name: [] for name in calls}
+        for run in range(plan.runs):
+            for name in rotated(list(calls), run):
+                w, c = time_calls(calls[name], plan.frames)
+                wall[name].append(w)
+                cpu[name].append(c)
+                time.sleep(0.05)  # let the encoder thread drain before the next variant
+        recorder.close()
+    finally:
+        client.disconnect()
+        shutil.rmtree(out_dir, ignore_errors=True)
+    fig = FrameFigure(wall, cpu, scene.renderer or "tiny", video.width, video.height, len(scene.world.obstacle_ids))
+    say(f"    capture {fig.ms('capture'):.2f} ms, bare {fig.ms('bare'):.2f} ms, ratio {fig.ratio:.3f}")
+    return fig
+
+
+# ----------------------------------------------------------------------- figure 3: batch ---
+@dataclass
+class BatchRun:
+    workers: int
+    trials: int
+    wall_s: float
+    busy_s: float  # sum of the trials' own wall times
+    failed: int
+
+    @property
+    def per_minute(self) -> float:
+        return 60.0 * self.trials / self.wall_s
+
+
+@dataclass
+class BatchFigure:
+    runs: list[BatchRun]
+    overrides: tuple[str, ...]
+    worker_import_s: float  # a fresh interpreter importing what a worker needs before its first trial
+    trimesh_import_s: float  # of which trimesh (and the scipy it pulls in)
+
+    def of(self, workers: int) -> list[BatchRun]:
+        return [r for r in self.runs if r.workers == workers]
+
+    def rate(self, workers: int) -> float:
+        return median([r.per_minute for r in self.of(workers)])
+
+    def speedup(self, workers: int) -> float:
+        return self.rate(workers) / self.rate(1)
+
+
+WORKER_MODULES = ("harness.batch.runner", "harness.sim.trial", "harness.worlds")
+
+
+def import_seconds(modules: Sequence[str], runs: int = 3) -> float:
+    """Median wall time of a fresh interpreter importing `modules`, less a bare interpreter's."""
+    def once(names: Sequence[str]) -> float:
+        code = "; ".join(f"import {name}" for name in names) or "pass"
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+        return time.perf_counter() - start
+
+    bare = median([once(()) for _ in range(runs)])
+    return median([once(modules) for _ in range(runs)]) - bare
+
+
+def trial_walls(out_dir: Path) -> list[tuple[float, str]]:
+    records = [json.loads(p.read_text()) for p in sorted((out_dir / "trials").glob("*/trial.json"))]
+    return [(float(r["metrics"]["wall_s"]), str(r["status"])) for r in records]
+
+
+def one_batch(ctx: Context, cfg: ExperimentConfig, workers: int) -> BatchRun:
+    out_dir = ctx.scratch()
+    try:
+        start = time.perf_counter()
+        with c_stdout_silenced():  # run_batch prints its tables; fd-level, as 1 worker runs in-process
+            run_batch(cfg, out_dir, workers=workers, video=False, cache_dir=ctx.cache_dir, plots=False)
+        wall = time.perf_counter() - start
+        walls = trial_walls(out_dir)
+    finally:
+        shutil.rmtree(out_dir, ignore_errors=True)
+    return BatchRun(workers, len(walls), wall, sum(w for w, _ in walls), sum(1 for _, s in walls if s != "ok"))
+
+
+def figure_batch(ctx: Context, plan: Plan) -> BatchFigure:
+    cfg = load_experiment(CONFIG, plan.batch_overrides)
+    trials = len(plan_trials(cfg, video=False))
+    say(f"[3] batch throughput: {trials} trials ({', '.join(plan.batch_overrides)}), 1 vs {ctx.cores} workers, {plan.batch_runs} runs (load {load_average():.2f})")
+    friction_offsets(cfg, ctx.cache_dir)  # the calibration is cached: warm it outside the timing
+    runs: list[BatchRun] = []
+    for run in range(plan.batch_runs):
+        for workers in rotated([1, ctx.cores], run):
+            runs.append(one_batch(ctx, cfg, workers))
+    fig = BatchFigure(runs, plan.batch_overrides, import_seconds(WORKER_MODULES), import_seconds(("trimesh",)))
+    say(f"    {fig.rate(1):.1f} trials/min with 1 worker, {fig.rate(ctx.cores):.1f} with {ctx.cores}, speed-up {fig.speedup(ctx.cores):.2f}")
+    return fig
+
+
+# ---------------------------------------------------------------------- figure 4: memory ---
+_TASKS_RUN = itertools.count(1)
+
+
+def _peak_rss_reset() -> bool:
+    """Reset this process's peak RSS (Linux >= 4.0); False when the kernel does not allow it."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+        return True
+    except OSError:
+        return False
+
+
+def _peak_rss() -> int:
+    """Peak RSS since the last reset [bytes] (VmHWM), or the current RSS if it is unavailable."""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+    return psutil.Process().memory_info().rss
+
+
+def memory_task(job: tuple) -> dict:
+    """Worker side of figure 4: one trial through `execute_trial`, with its peak RSS."""
+    cfg_data, spec, out_dir, offsets, cache_dir, index = job
+    cfg = ExperimentConfig.model_validate(cfg_data)
+    resettable = _peak_rss_reset()
+    before = psutil.Process().memory_info().rss
+    record = execute_trial(cfg, spec, Path(out_dir) / "trials" / spec.trial_id, offsets, Path(cache_dir), plots=False)
+    return {
+        "index": index,
+        "pid": os.getpid(),
+        "task": next(_TASKS_RUN),
+        "rss_before": before,
+        "rss_after": psutil.Process().memory_info().rss,
+        "peak": _peak_rss(),
+        "peak_per_trial": resettable,
+        "status": record["status"],
+    }
+
+
+def run_pool(jobs: list[tuple], processes: int, maxtasksperchild: int | None) -> list[dict]:
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(processes=processes, maxtasksperchild=maxtasksperchild) as pool:
+        records = list(pool.imap_unordered(memory_task, jobs, chunksize=1))
+    return sorted(records, key=lambda r: r["index"])
+
+
+@dataclass
+class MemorySeries:
+    label: str
+    records: list[dict]
+    wall_s: float
+
+    def peak_mib(self, i: int) -> float:
+        return self.records[i]["peak"] / MIB
+
+    @property
+    def ratio(self) -> float:
+        return self.peak_mib(-1) / self.peak_mib(0)
+
+    @property
+    def max_mib(self) -> float:
+        return max(r["peak"] for r in self.records) / MIB
+
+    def worst_task(self) -> int:
+        """Which trial of its worker (1 = the worker's first) had the largest peak."""
+        return int(max(self.records, key=lambda r: r["peak"])["task"])
+
+    @property
+    def workers(self) -> int:
+        return len({r["pid"] for r in self.records})
+
+    def growth_mib_per_trial(self) -> float:
+        """Slope of peak RSS over the n-th trial a process runs (least squares) [MiB/trial]."""
+        tasks = np.array([r["task"] for r in self.records], dtype=float)
+        peaks = np.array([r["peak"] / MIB for r in self.records])
+        return float(np.polyfit(tasks, peaks, 1)[0])
+
+
+def peak_list(series: MemorySeries) -> str:
+    return " ".join(f"{r['peak'] / MIB:.0f}" for r in series.records)
+
+
+@dataclass
+class MemoryFigure:
+    long_lived: MemorySeries
+    recycled: MemorySeries
+    trials: int
+    overrides: tuple[str, ...]
+    per_trial_peak: bool
+
+
+def figure_memory(ctx: Context, plan: Plan) -> MemoryFigure:
+    cfg = load_experiment(CONFIG, plan.memory_overrides)
+    specs = plan_trials(cfg, video=False)
+    say(f"[4] worker memory: {len(specs)} trials ({', '.join(plan.memory_overrides)}), one long-lived process vs recycled every {RECYCLE_EVERY} (load {load_average():.2f})")
+    series = []
+    for label, processes, recycle in (("long-lived (1 process)", 1, None), (f"recycled ({ctx.cores} workers, maxtasksperchild={RECYCLE_EVERY})", ctx.cores, RECYCLE_EVERY)):
+        out_dir = ctx.scratch()
+        jobs = [(cfg.model_dump(mode="json"), spec, str(out_dir), ctx.offsets, str(ctx.cache_dir), i) for i, spec in enumerate(specs)]
+        start = time.perf_counter()
+        records = run_pool(jobs, processes, recycle)
+        series.append(MemorySeries(label, records, time.perf_counter() - start))
+        shutil.rmtree(out_dir, ignore_errors=True)
+    fig = MemoryFigure(series[0], series[1], len(specs), plan.memory_overrides, all(r["peak_per_trial"] for s in series for r in s.records))
+    for s in series:
+        say(f"    {s.label}: first {s.peak_mib(0):.1f} MiB, last {s.peak_mib(-1):.1f} MiB, max {s.max_mib:.1f} MiB (last/first {s.ratio:.3f})")
+    return fig
+
+
+# ------------------------------------------------------------------------- figure 5: RTF ---
+@dataclass
+class RtfFigure:
+    duration_s: float
+    plain: list[tuple[TrialTiming, dict]]
+    video: list[tuple[TrialTiming, dict, dict]]
+
+    def rtf(self, video: bool) -> float:
+        rows = self.video if video else self.plain
+        return median([row[1]["real_time_factor"] for row in rows])
+
+    def loop_rtf(self, video: bool) -> float:
+        rows = self.video if video else self.plain
+        return median([row[1]["sim_s"] / row[0].loop_s for row in rows])
+
+    def frames(self) -> int:
+        return int(self.video[0][2]["frames"])
+
+    def in_trial_ms_per_frame(self) -> float:
+        extra = median([row[0].loop_s for row in self.video]) - median([row[0].loop_s for row in self.plain])
+        return 1e3 * extra / self.frames()
+
+    def recorder_ms_per_frame(self) -> float:
+        return median([float(row[2]["ms_per_frame"]) for row in self.video])
+
+
+def figure_rtf(ctx: Context, plan: Plan) -> RtfFigure:
+    duration = plan.rtf_s if plan.rtf_s is not None else ctx.cfg.trial.duration_s
+    say(f"[5] real-time factor: {duration:g} s trial with and without video, {plan.rtf_runs} runs (load {load_average():.2f})")
+    fig = RtfFigure(duration, [], [])
+    for run in range(plan.rtf_runs):
+        for video in rotated([False, True], run):
+            video_dir = ctx.scratch() if video else None
+            timing, result = harness_trial(ctx, duration, video_dir)
+            if video_dir is None:
+                fig.plain.append((timing, result.metrics))
+            else:
+                fig.video.append((timing, result.metrics, result.video or {}))
+                shutil.rmtree(video_dir, ignore_errors=True)
+    say(f"    RTF {fig.rtf(False):.2f} without video, {fig.rtf(True):.2f} with video ({fig.frames()} frames)")
+    return fig
+
+
+# ----------------------------------------------------------------------------- machine ---
+def cpu_model() -> str:
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or "unknown"
+
+
+def git_commit() -> str:
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "harness"], cwd=REPO, capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return head.stdout.strip() + (" (harness/ has uncommitted changes)" if dirty.stdout.strip() else "")
+
+
+def machine() -> dict[str, str]:
+    return {
+        "date": dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "cpu": cpu_model(),
+        "cores": f"{os.cpu_count()} logical, {psutil.cpu_count(logical=False)} physical",
+        "ram": f"{psutil.virtual_memory().total / 2**30:.1f} GiB",
+        "python": platform.python_version(),
+        "pybullet": metadata.version("pybullet"),
+        "numpy": np.__version__,
+        "os": platform.platform(),
+        "harness commit": git_commit(),
+    }
+
+
+# ----------------------------------------------------------------------------- report ---
+@dataclass
+class Figures:
+    plan: Plan
+    ctx: Context
+    loop: LoopFigure
+    profile: ProfileFigure
+    frames: FrameFigure
+    batch: BatchFigure
+    memory: MemoryFigure
+    rtf: RtfFigure
+    wall_s: float = 0.0
+    load: tuple[float, float] = (0.0, 0.0)
+    loads: dict[str, float] = field(default_factory=dict)  # cores other processes used as each figure started
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the summary: a figure, its two sides, the ratio and the verdict."""
+
+    figure: str
+    harness: str
+    baseline: str
+    ratio: float
+    target: str  # "<= 1.10", ">= 1.8" or "info"
+    note: str = ""  # info rows: extra figure; missed rows: what dominates
+    busy: float = 0.0  # cores other processes used as the figure started
+
+    @property
+    def met(self) -> bool | None:
+        if self.target.startswith("<="):
+            return self.ratio <= float(self.target[2:])
+        if self.target.startswith(">="):
+            return self.ratio >= float(self.target[2:])
+        return None
+
+    @property
+    def verdict(self) -> str:
+        if self.met is None:
+            return self.note or "-"
+        if self.met:
+            return "met"
+        bound = float(self.target[2:])
+        return f"MISSED by {100 * abs(self.ratio - bound) / bound:.0f}%"
+
+    def cells(self) -> tuple[str, ...]:
+        return (self.figure, self.harness, self.baseline, f"{self.ratio:.3f}", self.target, self.verdict)
+
+
+SUMMARY_HEADER = ("figure", "harness", "baseline", "ratio", "target", "verdict")
+
+
+def loop_dominant(fig: Figures) -> str:
+    groups = dict(fig.profile.groups)
+    physics = groups.pop("physics (stepSimulation)")
+    ranked = sorted(groups.items(), key=lambda kv: kv[1], reverse=True)[:3]
+    total = fig.profile.total_s
+    parts = ", ".join(f"{name} {100 * sec / total:.0f}%" for name, sec in ranked)
+    per_step = fig.loop.overhead_us_per_control_step()
+    return (
+        f"the harness adds {per_step:.0f} us of Python/numpy per control step to identical physics; "
+        f"in the profile physics is {100 * physics / total:.0f}% and the largest other shares are {parts}"
+    )
+
+
+def frame_dominant(fig: FrameFigure) -> str:
+    parts = {
+        "RGBA->BGR conversion in FrameRenderer": fig.ms("render") - fig.ms("bare"),
+        "overlay drawing": fig.ms("overlay"),
+        "recorder bookkeeping (records, camera, queue)": fig.ms("capture") - fig.ms("render") - fig.ms("overlay"),
+    }
+    name, ms = max(parts.items(), key=lambda kv: kv[1])
+    return f"{name}: {ms:.2f} ms of the {fig.ms('capture') - fig.ms('bare'):.2f} ms the capture adds to the bare render"
+
+
+def batch_dominant(fig: BatchFigure, cores: int) -> str:
+    many, one = fig.of(cores), fig.of(1)
+    wall = median([r.wall_s for r in many])
+    ideal = median([r.busy_s for r in many]) / cores
+    serial = median([r.wall_s - r.busy_s for r in one])
+    slowdown = median([r.busy_s for r in many]) / median([r.busy_s for r in one])
+    return (
+        f"with {cores} workers the batch took {wall:.1f} s for {ideal:.1f} s of trial work per worker; most of the "
+        f"difference is worker start-up: each spawned worker imports the harness before its first trial "
+        f"({fig.worker_import_s:.2f} s in a fresh interpreter, {fig.trimesh_import_s:.2f} s of it trimesh/scipy, which "
+        f"only building a new world needs), while the 1-worker batch runs in the already-loaded parent; the parent's "
+        f"own work (prebuild and calibration cache hits, tables) is {serial:.1f} s; each trial took "
+        f"{slowdown:.2f}x its 1-worker time with {cores} running at once"
+    )
+
+
+def summary_rows(f: Figures) -> list[Row]:
+    rows = _rows(f)
+    return [dataclasses.replace(row, busy=f.loads.get(row.figure[0], 0.0)) for row in rows]
+
+
+def _rows(f: Figures) -> list[Row]:
+    loop, frames, batch, mem, rtf = f.loop, f.frames, f.batch, f.memory, f.rtf
+    cores = f.ctx.cores
+    harness_loop = f"{median([t.loop_s for t in loop.harness]):.3f} s"
+    return [
+        Row("1. trial loop, world build excluded (harness / raw serpenoid loop)", harness_loop,
+            f"{median([t.loop_s for t in loop.serpenoid]):.3f} s", loop.ratio(loop.serpenoid), f"<= {TARGET_LOOP_RATIO:.2f}",
+            loop_dominant(f)),
+        Row("1b. same, raw loop replays the harness's own commands (identical physics)", harness_loop,
+            f"{median([t.loop_s for t in loop.replay]):.3f} s", loop.ratio(loop.replay), f"<= {TARGET_LOOP_RATIO:.2f}",
+            loop_dominant(f)),
+        Row("1c. trial incl. world build (harness / raw serpenoid)", f"{median([t.total_s for t in loop.harness]):.3f} s",
+            f"{median([t.total_s for t in loop.serpenoid]):.3f} s", loop.ratio(loop.serpenoid, include_build=True), "info"),
+        Row(f"2. video frame {frames.width}x{frames.height} (capture / bare getCameraImage)", f"{frames.ms('capture'):.2f} ms",
+            f"{frames.ms('bare'):.2f} ms", frames.ratio, f"<= {TARGET_FRAME_RATIO:.2f}", frame_dominant(frames)),
+        Row(f"3. batch throughput ({cores} workers / 1 worker)", f"{batch.rate(cores):.1f} trials/min",
+            f"{batch.rate(1):.1f} trials/min", batch.speedup(cores), f">= {TARGET_BATCH_SPEEDUP:.1f}", batch_dominant(batch, cores)),
+        Row("4. peak RSS, recycled workers (last / first trial)", f"{mem.recycled.peak_mib(-1):.1f} MiB",
+            f"{mem.recycled.peak_mib(0):.1f} MiB", mem.recycled.ratio, f"<= {TARGET_MEMORY_RATIO:.2f}",
+            f"growth {mem.recycled.growth_mib_per_trial():.2f} MiB per trial within a worker"),
+        Row("4b. peak RSS, recycled workers (largest / first trial)", f"{mem.recycled.max_mib:.1f} MiB",
+            f"{mem.recycled.peak_mib(0):.1f} MiB", mem.recycled.max_mib / mem.recycled.peak_mib(0), "info",
+            f"the largest is trial {mem.recycled.worst_task()} of its worker (at most {RECYCLE_EVERY})"),
+        Row("4c. peak RSS, one long-lived process (last / first trial)", f"{mem.long_lived.peak_mib(-1):.1f} MiB",
+            f"{mem.long_lived.peak_mib(0):.1f} MiB", mem.long_lived.ratio, "info",
+            f"the leak: {mem.long_lived.growth_mib_per_trial():.2f} MiB per trial"),
+        Row(f"5. real-time factor, {rtf.duration_s:g} s trial (no video / video)", f"{rtf.rtf(False):.2f}x",
+            f"{rtf.rtf(True):.2f}x", rtf.rtf(False) / rtf.rtf(True), "info",
+            f"video costs {rtf.in_trial_ms_per_frame():.1f} ms per frame in the trial"),
+    ]
+
+
+def missed_notes(rows: Sequence[Row]) -> list[str]:
+    notes = []
+    for row in rows:
+        if row.met is False:
+            busy = (
+                f" Other processes were using {row.busy:.1f} cores when this figure started, so it is not a clean measurement."
+                if row.busy > BUSY_CORES else ""
+            )
+            notes.append(f"{row.figure}: {row.verdict} (ratio {row.ratio:.3f}, target {row.target}); {row.note}.{busy}")
+    return notes
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(" --- " for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def text_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
+    fmt = lambda row: "  ".join(str(c).ljust(w) for c, w in zip(row, widths))  # noqa: E731
+    return "\n".join([fmt(header), fmt(["-" * w for w in widths]), *[fmt(r) for r in rows]])
+
+
+def details(f: Figures) -> str:
+    loop, prof, frames, batch, mem, rtf = f.loop, f.profile, f.frames, f.batch, f.memory, f.rtf
+    cfg = f.ctx.cfg
+    out: list[str] = []
+    out.append("## 1. Trial loop against a raw PyBullet loop\n")
+    out.append(
+        f"Same world (seed {f.ctx.seeds().world}, {frames.rocks} rocks), snake, pose (pose {f.ctx.pose}, repeat {f.ctx.repeat}) "
+        f"and physics steps on both sides: {loop.physics_steps} steps = ({settle_steps(cfg)} settle + {loop.control_steps} control steps) "
+        f"x {cfg.trial.substeps} substeps at {cfg.trial.physics_rate_hz:g} Hz ({f.plan.loop_s:g} s simulated, controller {CONTROLLER}). "
+        "World building (`build_scene`) is **excluded from both** sides (the harness's build is timed by wrapping "
+        "`harness.sim.trial.build_scene` and subtracted); laying the snake, settling, stepping, scoring and disconnecting are included. "
+        "Row 1c includes the build on both sides.\n"
+    )
+    out.append(
+        "Baselines: *raw serpenoid* sends the open-loop serpenoid at A0 (slew-limited like the servo, precomputed) through one "
+        "`setJointMotorControlArray` per control step; *raw replay* sends exactly the set-points the harness logged, so its physics "
+        f"is the harness's: final centroid identical to the harness trial's: **{loop.replay_identical}** "
+        f"(max deviation {loop.replay_deviation_m:.3g} m). The serpenoid's contacts differ from DS's, so its step cost differs a little too.\n"
+    )
+    rows = [
+        (name, f"{median([t.loop_s for t in ts]):.3f}", spread([t.loop_s for t in ts]), f"{median([t.build_s for t in ts]):.3f}", f"{median([t.total_s for t in ts]):.3f}")
+        for name, ts in (("harness run_trial", loop.harness), ("raw serpenoid", loop.serpenoid), ("raw replay", loop.replay))
+    ]
+    out.append(markdown_table(("variant", "loop s (median)", "loop s (range)", "build s", "total s"), rows))
+    out.append(
+        f"\nHarness overhead over identical physics: {loop.overhead_us_per_control_step():.0f} us per control step "
+        f"({1e6 * median([t.loop_s for t in loop.replay]) / loop.control_steps:.0f} us of raw work per control step).\n"
+    )
+    out.append("### cProfile of the harness trial loop (top 10 by own time)\n")
+    out.append(
+        f"One {f.plan.loop_s:g} s trial under cProfile (scene built before profiling; PyBullet calls are routed through named "
+        f"forwarders so they appear as `pybullet.*`, otherwise cProfile hides them inside their callers). Profiled total {prof.total_s:.2f} s "
+        "(cProfile inflates the many small numpy calls more than the long physics steps).\n"
+    )
+    out.append(markdown_table(
+        ("function", "calls", "own s", "cum s", "own %"),
+        [(name, str(calls), f"{tt:.3f}", f"{ct:.3f}", f"{100 * tt / prof.total_s:.1f}") for name, calls, tt, ct in prof.top],
+    ))
+    out.append("\nProfiled time by kind of work:\n")
+    out.append(markdown_table(("kind", "s", "%"), [(k, f"{v:.3f}", f"{100 * v / prof.total_s:.1f}") for k, v in prof.groups.items()]))
+    out.append("\n## 2. One video frame\n")
+    out.append(
+        f"Renderer `{frames.renderer}`, {frames.width}x{frames.height}, the rock pile with the snake laid at the trial's pose, the camera "
+        f"the recorder uses. `bare` = one `getCameraImage` (same renderer, same view, `ER_NO_SEGMENTATION_MASK` as the harness passes); "
+        "`render` = `FrameRenderer.render` (bare + RGBA->BGR); `overlay` = `draw_overlay` alone; `capture` = `VideoRecorder.capture` "
+        "(camera, records, render, overlay, hand-over to the encoder thread). CPU = process time over all threads (includes the encoder thread "
+        f"for `capture`). Medians of {f.plan.runs} rounds of {f.plan.frames} frames.\n"
+    )
+    out.append(markdown_table(
+        ("call", "wall ms/frame", "range", "CPU ms/frame"),
+        [(n, f"{frames.ms(n):.3f}", spread(frames.wall_ms[n]), f"{median(frames.cpu_ms[n]):.3f}") for n in frames.wall_ms],
+    ))
+    out.append(
+        f"\nIn a real trial (figure 5): {rtf.in_trial_ms_per_frame():.2f} ms of trial wall time per frame "
+        f"(video minus no-video loop time over {rtf.frames()} frames; includes encoder contention), "
+        f"recorder's own figure {rtf.recorder_ms_per_frame():.2f} ms/frame.\n"
+    )
+    out.append("## 3. Batch throughput\n")
+    out.append(
+        f"`run_batch(cfg, fresh_dir, workers=..., video=False, cache_dir=..., plots=False)` with {', '.join(batch.overrides)}; "
+        "world and calibration cached beforehand; wall = the whole call (planning, pool, tables).\n"
+    )
+    out.append(markdown_table(
+        ("workers", "trials", "wall s", "trials/min", "sum of trial walls s", "failed"),
+        [(str(r.workers), str(r.trials), f"{r.wall_s:.2f}", f"{r.per_minute:.1f}", f"{r.busy_s:.2f}", str(r.failed)) for r in batch.runs],
+    ))
+    out.append(
+        f"\nA fresh interpreter takes {batch.worker_import_s:.2f} s to import what a worker needs before its first trial "
+        f"({', '.join(WORKER_MODULES)}; median of 3, less a bare interpreter's start), {batch.trimesh_import_s:.2f} s of it "
+        "for trimesh and the scipy modules it pulls in. Each spawned worker pays this once (and again after every recycle).\n"
+    )
+    out.append("\n## 4. Worker memory\n")
+    out.append(
+        f"{mem.trials} trials ({', '.join(mem.overrides)}) through `execute_trial` (plots off) in spawned processes: one long-lived "
+        f"process running them in sequence, and a pool of {f.ctx.cores} workers recycled every {RECYCLE_EVERY} trials (as `run_batch`). "
+        + ("Peak RSS per trial = VmHWM after resetting it (`/proc/self/clear_refs`) before the trial." if mem.per_trial_peak else
+           "Peak RSS could not be reset per trial: figures are the process's lifetime peak.")
+        + "\n"
+    )
+    for s in (mem.long_lived, mem.recycled):
+        out.append(
+            f"- {s.label}: {s.workers} process(es), {s.wall_s:.0f} s; first {s.peak_mib(0):.1f} MiB, last {s.peak_mib(-1):.1f} MiB, "
+            f"max {s.max_mib:.1f} MiB, last/first {s.ratio:.3f}, slope {s.growth_mib_per_trial():.2f} MiB/trial; "
+            f"peaks by trial [MiB]: {peak_list(s)}"
+        )
+    out.append("\n## 5. Real-time factor\n")
+    out.append(
+        f"Default rock-pile trial, {rtf.duration_s:g} s simulated (config default {cfg.trial.duration_s:g} s), controller {CONTROLLER}, "
+        f"medians of {len(rtf.plain)} runs. RTF = simulated s / trial wall s (as `run_trial` reports it, world build included); "
+        "loop RTF excludes the world build.\n"
+    )
+    out.append(markdown_table(
+        ("variant", "RTF", "loop RTF", "wall s"),
+        [
+            ("no video", f"{rtf.rtf(False):.2f}", f"{rtf.loop_rtf(False):.2f}", f"{median([r[0].total_s for r in rtf.plain]):.2f}"),
+            (f"video ({rtf.frames()} frames)", f"{rtf.rtf(True):.2f}", f"{rtf.loop_rtf(True):.2f}", f"{median([r[0].total_s for r in rtf.video]):.2f}"),
+        ],
+    ))
+    return "\n".join(out)
+
+
+def results_markdown(f: Figures, info: dict[str, str]) -> str:
+    rows = summary_rows(f)
+    head = [
+        "# Benchmark results",
+        "",
+        f"Written by `benchmarks/bench.py` ({f.plan.name} run, {f.wall_s:.0f} s); rerun it to refresh. See README.md for the figures.",
+        "",
+        markdown_table(("", ""), list(info.items())),
+        "",
+        f"Load average (1 min) at start {f.load[0]:.2f}, at end {f.load[1]:.2f}. Cores used by other processes "
+        "(sampled for 1 s while the benchmark slept) as each figure started: "
+        + ", ".join(f"{name}: {value:.2f}" for name, value in f.loads.items())
+        + f" (of {f.ctx.cores}). Other simulations running at the same time slow every figure, figure 3 most.",
+        "",
+        "## Summary",
+        "",
+        markdown_table(SUMMARY_HEADER, [row.cells() for row in rows]),
+        "",
+    ]
+    notes = missed_notes(rows)
+    if notes:
+        head += ["### Targets missed: by how much, and what dominates", ""] + [f"- {note}" for note in notes] + [""]
+    return "\n".join(head) + "\n" + details(f) + "\n"
+
+
+# ------------------------------------------------------------------------------- setup ---
+def prepare(cache_dir: Path, work_dir: Path) -> Context:
+    cfg = load_experiment(CONFIG)
+    say(f"setup: world recipe and calibration into {cache_dir}")
+    start = time.perf_counter()
+    world_recipe(cfg.world, world_seed(cfg.seed, cfg.world.seed), cache_dir)
+    offsets = friction_offsets(cfg, cache_dir)
+    say(f"    {time.perf_counter() - start:.1f} s")
+    return Context(cfg=cfg, cache_dir=cache_dir, work_dir=work_dir, offsets=offsets, cores=os.cpu_count() or 1)
+
+
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="bench.py", description="Benchmarks of the harness on the default rock pile (see benchmarks/README.md).")
+    parser.add_argument("--quick", action="store_true", help="smaller sizes (fewer runs, shorter trials, 30 s RTF trial)")
+    parser.add_argument("--cache-dir", type=Path, default=None, help="reuse this world/calibration cache (default: a fresh temporary one)")
+    parser.add_argument("--results", type=Path, default=RESULTS, help=f"markdown output (default {RESULTS})")
+    return parser.parse_args(argv)
+
+
+def run(plan: Plan, cache_dir: Path, work_dir: Path) -> Figures:
+    start, load0 = time.perf_counter(), load_average()
+    ctx = prepare(cache_dir, work_dir)
+    loads: dict[str, float] = {}
+
+    def measured(name: str, figure: Callable[[Context, Plan], Any]) -> Any:
+        loads[name] = other_cpu()
+        if loads[name] > BUSY_CORES:
+            say(f"    note: other processes use {loads[name]:.1f} cores right now; figure {name} will be slowed")
+        return figure(ctx, plan)
+
+    figures = Figures(
+        plan=plan,
+        ctx=ctx,
+        loop=measured("1", figure_loop),
+        profile=measured("1 (profile)", figure_profile),
+        frames=measured("2", figure_frames),
+        batch=measured("3", figure_batch),
+        memory=measured("4", figure_memory),
+        rtf=measured("5", figure_rtf),
+    )
+    figures.wall_s, figures.load, figures.loads = time.perf_counter() - start, (load0, load_average()), loads
+    return figures
+
+
+def main(argv: Sequence[str]) -> int:
+    args = parse_args(argv)
+    plan = QUICK if args.quick else FULL
+    work_dir = Path(tempfile.mkdtemp(prefix="harness-bench-"))
+    cache_dir = args.cache_dir if args.cache_dir is not None else work_dir / "cache"
+    try:
+        figures = run(plan, cache_dir, work_dir)
+    finally:
+        shutil.rmtree(work_dir, ignore_errors=True)
+    info = machine()
+    args.results.write_text(results_markdown(figures, info), encoding="utf-8")
+    say("")
+    rows = summary_rows(figures)
+    say(text_table(SUMMARY_HEADER, [row.cells() for row in rows]))
+    for note in missed_notes(rows):
+        say(f"  - {note}")
+    say("")
+    say("trial-loop profile (top 10 by own time):")
+    say(text_table(("function", "calls", "own s", "cum s"), [(n, str(c), f"{tt:.3f}", f"{ct:.3f}") for n, c, tt, ct in figures.profile.top]))
+    say("")
+    say(f"machine: {info['cpu']}, {info['cores']}, {info['ram']}, python {info['python']}, pybullet {info['pybullet']}")
+    say(f"wrote {args.results} ({figures.wall_s:.0f} s)")
+    return 0
+
