@@ -87,7 +87,7 @@ class Plan:
 
 FULL = Plan(
     name="full",
-    runs=5,
+    runs=7,
     loop_s=20.0,
     frames=60,
     batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
@@ -152,6 +152,11 @@ def say(text: str) -> None:
 
 def load_average() -> float:
     return os.getloadavg()[0]
+
+
+def steal_seconds() -> float:
+    """CPU time the hypervisor gave to other guests, summed over this machine's CPUs [s]."""
+    return float(getattr(psutil.cpu_times(), "steal", 0.0))
 
 
 def other_cpu(seconds: float = 1.0) -> float:
@@ -301,11 +306,13 @@ class LoopFigure:
     replay_deviation_m: float = 0.0
 
     def ratio(self, baseline: list[TrialTiming], include_build: bool = False) -> float:
+        """Median over runs of harness / baseline within the same run (both ran minutes apart at
+        most, so a slow spell of the machine affects both sides of a pair)."""
         pick = (lambda t: t.total_s) if include_build else (lambda t: t.loop_s)
-        return median([pick(t) for t in self.harness]) / median([pick(t) for t in baseline])
+        return median([pick(h) / pick(b) for h, b in zip(self.harness, baseline)])
 
     def overhead_us_per_control_step(self) -> float:
-        extra = median([t.loop_s for t in self.harness]) - median([t.loop_s for t in self.replay])
+        extra = median([h.loop_s - r.loop_s for h, r in zip(self.harness, self.replay)])
         return 1e6 * extra / self.control_steps
 
 
@@ -440,7 +447,8 @@ class FrameFigure:
 
     @property
     def ratio(self) -> float:
-        return self.ms("capture") / self.ms("bare")
+        """Median over rounds of capture / bare within the same round."""
+        return median([c / b for c, b in zip(self.wall_ms["capture"], self.wall_ms["bare"])])
 
 
 def time_calls(call: Callable[[], Any], n: int) -> tuple[float, float]:
@@ -528,7 +536,8 @@ class BatchFigure:
         return median([r.per_minute for r in self.of(workers)])
 
     def speedup(self, workers: int) -> float:
-        return self.rate(workers) / self.rate(1)
+        """Median over runs of the throughput ratio within the same run."""
+        return median([m.per_minute / o.per_minute for m, o in zip(self.of(workers), self.of(1))])
 
 
 WORKER_MODULES = ("harness.batch.runner", "harness.sim.trial", "harness.worlds")
@@ -778,6 +787,7 @@ class Figures:
     wall_s: float = 0.0
     load: tuple[float, float] = (0.0, 0.0)
     loads: dict[str, float] = field(default_factory=dict)  # cores other processes used as each figure started
+    steals: dict[str, float] = field(default_factory=dict)  # CPU stolen by the hypervisor during each figure [cores]
 
 
 @dataclass(frozen=True)
@@ -927,7 +937,8 @@ def details(f: Figures) -> str:
         f"x {cfg.trial.substeps} substeps at {cfg.trial.physics_rate_hz:g} Hz ({f.plan.loop_s:g} s simulated, controller {CONTROLLER}). "
         "World building (`build_scene`) is **excluded from both** sides (the harness's build is timed by wrapping "
         "`harness.sim.trial.build_scene` and subtracted); laying the snake, settling, stepping, scoring and disconnecting are included. "
-        "Row 1c includes the build on both sides.\n"
+        "Row 1c includes the build on both sides. Ratios are medians of the per-run ratios (the three variants of a run "
+        "run back to back), the times in the table medians of the times.\n"
     )
     out.append(
         "Baselines: *raw serpenoid* sends the open-loop serpenoid at A0 (slew-limited like the servo, precomputed) through one "
@@ -1029,7 +1040,9 @@ def results_markdown(f: Figures, info: dict[str, str]) -> str:
         f"Load average (1 min) at start {f.load[0]:.2f}, at end {f.load[1]:.2f}. Cores used by other processes "
         "(sampled for 1 s while the benchmark slept) as each figure started: "
         + ", ".join(f"{name}: {value:.2f}" for name, value in f.loads.items())
-        + f" (of {f.ctx.cores}). Other simulations running at the same time slow every figure, figure 3 most.",
+        + f" (of {f.ctx.cores}). CPU stolen by the hypervisor (other guests on the host) during each figure, in cores: "
+        + ", ".join(f"{name}: {value:.2f}" for name, value in f.steals.items())
+        + ". Both slow the figures down; figure 3 suffers most.",
         "",
         "## Summary",
         "",
@@ -1065,12 +1078,16 @@ def run(plan: Plan, cache_dir: Path, work_dir: Path) -> Figures:
     start, load0 = time.perf_counter(), load_average()
     ctx = prepare(cache_dir, work_dir)
     loads: dict[str, float] = {}
+    steals: dict[str, float] = {}
 
     def measured(name: str, figure: Callable[[Context, Plan], Any]) -> Any:
         loads[name] = other_cpu()
         if loads[name] > BUSY_CORES:
             say(f"    note: other processes use {loads[name]:.1f} cores right now; figure {name} will be slowed")
-        return figure(ctx, plan)
+        steal0, wall0 = steal_seconds(), time.perf_counter()
+        result = figure(ctx, plan)
+        steals[name] = (steal_seconds() - steal0) / (time.perf_counter() - wall0)
+        return result
 
     figures = Figures(
         plan=plan,
@@ -1082,7 +1099,8 @@ def run(plan: Plan, cache_dir: Path, work_dir: Path) -> Figures:
         memory=measured("4", figure_memory),
         rtf=measured("5", figure_rtf),
     )
-    figures.wall_s, figures.load, figures.loads = time.perf_counter() - start, (load0, load_average()), loads
+    figures.wall_s, figures.load = time.perf_counter() - start, (load0, load_average())
+    figures.loads, figures.steals = loads, steals
     return figures
 
 
