@@ -115,6 +115,8 @@ def cmd_preview(args) -> int:
     from harness.outputs.preview import preview
 
     cfg = load_experiment(args.config, args.overrides)
+    if not args.out.parent.is_dir():
+        raise HarnessError(f"--out {args.out}: folder {args.out.parent} does not exist")
     path = preview(cfg, args.out, _size(args.size, "--size"), args.seed, _cache_dir(args), with_snake="world" in _top_keys(args.config))
     print(path)
     return 0

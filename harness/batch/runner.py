@@ -282,6 +282,11 @@ def run_batch(
     workers = max(1, workers or os.cpu_count() or 1)
     if not fresh:
         check_same_experiment(cfg, out_dir)
+    # Build the world and calibrate before anything is written: an impossible world leaves no
+    # results folder behind.
+    world_info = _prebuild_world(cfg, cache_dir)
+    offsets = friction_offsets(cfg, cache_dir)
+    log.info("friction offsets: lateral %.4f rad (%s), dorsal %.4f rad (%s)", offsets["lateral"], offsets["source"]["lateral"], offsets["dorsal"], offsets["source"]["dorsal"])
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         if fresh and (out_dir / "trials").exists():
@@ -290,10 +295,6 @@ def run_batch(
         atomic_write_text(out_dir / "config.resolved.yaml", dump_resolved(cfg))
     except OSError as exc:
         raise HarnessError(f"{out_dir}: cannot write results ({exc.strerror or exc})") from exc
-
-    world_info = _prebuild_world(cfg, cache_dir)
-    offsets = friction_offsets(cfg, cache_dir)
-    log.info("friction offsets: lateral %.4f rad (%s), dorsal %.4f rad (%s)", offsets["lateral"], offsets["source"]["lateral"], offsets["dorsal"], offsets["source"]["dorsal"])
 
     specs = plan_trials(cfg, video)
     todo = []

@@ -217,3 +217,12 @@ def test_a_different_config_does_not_overwrite_finished_trials(first_batch, cach
     err = capsys.readouterr().err.strip()
     assert code == 2 and "holds trials of a different config (snake.skin.friction changed)" in err
     assert before == {p: p.stat().st_mtime_ns for p in out.glob("trials/*/trial.json")}
+
+
+def test_impossible_world_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "never"
+    code = main(["--cache-dir", str(tmp_path / "cache"), "run", str(ROOT / "configs" / "peg_array.yaml"), "--out", str(out),
+                 "--set", "world.density_per_m2=500"])  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "world.density_per_m2:" in err and "\n" not in err
+    assert not out.exists()
