@@ -9,7 +9,8 @@ Layout of a run folder (results/<experiment>/ or --out):
 
 Every file is written atomically. A trial whose `trial.json` exists with the same config hash
 is finished and skipped on a rerun (resume); `--fresh` deletes the old trials first. Workers are
-recycled every `RECYCLE_EVERY` trials (PyBullet leaks memory per world build). Each trial owns
+recycled every `RECYCLE_EVERY` trials (PyBullet leaks ~4 MiB per 350-rock build through
+mesh collision shapes made from vertices; at 4 trials a worker stays within ~7 % of its first). Each trial owns
 its seeds and client, so results do not depend on the number of workers or their order.
 """
 
@@ -37,7 +38,7 @@ from harness.outputs.records import atomic_write_json, atomic_write_npz, atomic_
 
 log = logging.getLogger(__name__)
 
-RECYCLE_EVERY = 8
+RECYCLE_EVERY = 4
 RECORD_VERSION = 1
 _HASH_EXCLUDE = {"name": True, "controllers": True, "video": True, "trial": {"poses", "repeats", "wall_time_limit_s"}}
 

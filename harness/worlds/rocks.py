@@ -9,15 +9,26 @@ state gives bitwise-identical vertices.
 from __future__ import annotations
 
 import logging
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from harness.errors import WorldBuildError
+
+if TYPE_CHECKING:
+    import trimesh
 
 logger = logging.getLogger(__name__)
 
 MAX_ROCK_TRIES = 10
+
+
+def _trimesh():
+    """trimesh (and the scipy it pulls in) only when rocks are made: a batch worker that loads a
+    cached world never needs it, and importing it cost ~0.7 s per spawned worker."""
+    import trimesh
+
+    return trimesh
 """Fresh draws allowed before a rock that is not a valid convex solid is an error [-]."""
 
 
@@ -63,7 +74,7 @@ def _draw_points(
     rng: np.random.Generator, radius: float, irregularity: float, squash_range: tuple[float, float], subdivisions: int
 ) -> np.ndarray:
     """Displaced, rotated and squashed icosphere vertices (n, 3) [m]."""
-    sphere = trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius)
+    sphere = _trimesh().creation.icosphere(subdivisions=subdivisions, radius=radius)
     points = np.array(sphere.vertices, dtype=np.float64)
     normals = points / np.linalg.norm(points, axis=1, keepdims=True)
     offsets = rng.uniform(-irregularity, irregularity, size=len(points)) * radius
@@ -79,7 +90,7 @@ def _draw_points(
 def _hull(points: np.ndarray) -> trimesh.Trimesh | None:
     """Convex hull recentred on its centre of mass, or None when it is not a valid solid."""
     try:
-        hull = trimesh.convex.convex_hull(points)
+        hull = _trimesh().convex.convex_hull(points)
     except Exception as exc:  # qhull raises several types on degenerate input
         logger.debug("convex hull failed: %s", exc)
         return None
@@ -129,5 +140,5 @@ def principal_frame(rock: trimesh.Trimesh, density: float) -> tuple[trimesh.Trim
     if np.linalg.det(axes) < 0:
         axes[:, 2] = -axes[:, 2]
     vertices = np.asarray(rock.vertices, dtype=np.float64) @ axes
-    aligned = trimesh.Trimesh(vertices=vertices, faces=np.asarray(rock.faces), process=False)
+    aligned = _trimesh().Trimesh(vertices=vertices, faces=np.asarray(rock.faces), process=False)
     return aligned, moments * density
