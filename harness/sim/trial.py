@@ -20,7 +20,7 @@ from harness.config.schema import ExperimentConfig
 from harness.control import compliance as law
 from harness.control.build import controller_params
 from harness.robot.sensing import TorqueSensor
-from harness.sim.scene import Pose, build_scene, draw_pose, jitter_pose, lay_snake
+from harness.sim.scene import build_scene, draw_pose, jitter_pose, lay_snake
 
 log = logging.getLogger(__name__)
 
