@@ -13,6 +13,7 @@ from typing import Optional, Sequence
 import numpy as np
 from harness.sim.quiet import pybullet
 from harness.sim.quiet import bullet_client
+from harness.worlds.pegs import peg_tiles
 
 GROUND_COLOR = (0.62, 0.60, 0.52, 1.0)
 """RGBA of the ground's visual box."""
@@ -96,17 +97,30 @@ def add_rock(
 def add_pegs(
     client: bullet_client.BulletClient, positions: np.ndarray, diameter_m: float, height_m: float, friction: float
 ) -> list[int]:
-    """Static vertical cylinders standing on z = 0 at (n, 2) `positions` [m]; returns body ids."""
+    """Static vertical cylinders standing on z = 0 at (n, 2) `positions` [m], grouped into tiles of
+    neighbouring pegs (`peg_tiles`), one static body per tile; returns the tiles' body ids."""
     radius = diameter_m / 2
-    collision = client.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=height_m)
-    visual = client.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=height_m, rgbaColor=list(PEG_COLOR))
     ids = []
-    for x, y in np.asarray(positions, dtype=np.float64):
+    for tile in peg_tiles(positions):
+        pegs = np.asarray(positions, dtype=np.float64)[tile]
+        centre = pegs.mean(axis=0)
+        frames = [[float(x), float(y), 0.0] for x, y in pegs - centre]
+        k = len(pegs)
+        collision = client.createCollisionShapeArray(
+            [pybullet.GEOM_CYLINDER] * k, radii=[radius] * k, lengths=[height_m] * k, collisionFramePositions=frames
+        )
+        visual = client.createVisualShapeArray(
+            [pybullet.GEOM_CYLINDER] * k,
+            radii=[radius] * k,
+            lengths=[height_m] * k,
+            visualFramePositions=frames,
+            rgbaColors=[list(PEG_COLOR)] * k,
+        )
         body = client.createMultiBody(
             baseMass=0,
             baseCollisionShapeIndex=collision,
             baseVisualShapeIndex=visual,
-            basePosition=[float(x), float(y), height_m / 2],
+            basePosition=[float(centre[0]), float(centre[1]), height_m / 2],
             useMaximalCoordinates=True,
         )
         client.changeDynamics(body, -1, lateralFriction=friction, restitution=0.0)

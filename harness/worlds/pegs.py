@@ -1,6 +1,9 @@
-"""Peg positions of the planar peg array: rejection sampling with a minimum spacing."""
+"""Peg positions of the planar peg array (rejection sampling with a minimum spacing) and their
+grouping into tiles, the static bodies that hold them in PyBullet."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -13,26 +16,47 @@ def peg_count(cfg: PegArrayWorld) -> int:
     return int(round(cfg.density_per_m2 * cfg.region_m[0] * cfg.region_m[1]))
 
 
+def packing_bound(cfg: PegArrayWorld) -> int:
+    """Most pegs that could ever be min_spacing_m apart with centres in the region: discs of
+    diameter min_spacing_m in the region grown by one radius, at the hexagonal packing density
+    pi / (2 sqrt 3) [-]."""
+    s = cfg.min_spacing_m
+    return int(2.0 * (cfg.region_m[0] + s) * (cfg.region_m[1] + s) / (math.sqrt(3.0) * s * s))
+
+
 def sample_peg_positions(cfg: PegArrayWorld, rng: np.random.Generator) -> np.ndarray:
     """(n, 2) peg centres [m], uniform in the region_m rectangle centred on the origin, no two
     closer than min_spacing_m.
 
     Candidates are drawn one at a time and rejected when too close to an accepted peg; the
-    max_attempts budget counts every candidate. Raises WorldBuildError when the requested count is
-    not reached within it.
+    max_attempts budget counts every candidate. Accepted pegs are binned in square cells of side
+    min_spacing_m, so a candidate is compared only with the 3 x 3 cells around it. Raises
+    WorldBuildError, before drawing anything when the count exceeds `packing_bound`, and when it
+    is not reached within the budget.
     """
     wanted = peg_count(cfg)
+    bound = packing_bound(cfg)
+    if wanted > bound:
+        raise WorldBuildError(
+            f"world.density_per_m2: {wanted} pegs requested but only {bound} fit with "
+            f"min_spacing_m={cfg.min_spacing_m} in region_m={list(cfg.region_m)} even packed hexagonally"
+        )
     half = np.array(cfg.region_m, dtype=np.float64) / 2.0
     accepted = np.zeros((wanted, 2))
     n_accepted = 0
-    min_sq = cfg.min_spacing_m**2
+    spacing = cfg.min_spacing_m
+    min_sq = spacing**2
+    cells: dict[tuple[int, int], list[int]] = {}
     attempts = 0
     while n_accepted < wanted and attempts < cfg.max_attempts:
         attempts += 1
         candidate = rng.uniform(-half, half)
-        if n_accepted and np.min(np.sum((accepted[:n_accepted] - candidate) ** 2, axis=1)) < min_sq:
+        x, y = float(candidate[0]), float(candidate[1])
+        ci, cj = math.floor(x / spacing), math.floor(y / spacing)
+        if _too_close(accepted, cells, ci, cj, x, y, min_sq):
             continue
         accepted[n_accepted] = candidate
+        cells.setdefault((ci, cj), []).append(n_accepted)
         n_accepted += 1
     if n_accepted < wanted:
         raise WorldBuildError(
@@ -40,3 +64,56 @@ def sample_peg_positions(cfg: PegArrayWorld, rng: np.random.Generator) -> np.nda
             f"min_spacing_m={cfg.min_spacing_m} in region_m={list(cfg.region_m)} after {attempts} attempts"
         )
     return accepted
+
+
+def _too_close(
+    accepted: np.ndarray, cells: dict[tuple[int, int], list[int]], ci: int, cj: int, x: float, y: float, min_sq: float
+) -> bool:
+    """Whether an accepted peg in the 3 x 3 cells around cell (ci, cj) is closer than sqrt(min_sq)
+    to (x, y)."""
+    for i in (ci - 1, ci, ci + 1):
+        for j in (cj - 1, cj, cj + 1):
+            for k in cells.get((i, j), ()):
+                dx = accepted[k, 0] - x
+                dy = accepted[k, 1] - y
+                if dx * dx + dy * dy < min_sq:
+                    return True
+    return False
+
+
+MAX_PEGS_PER_TILE = 16
+"""PyBullet's limit on the shapes of one compound collision or visual shape; createCollisionShapeArray
+drops the rest without an error (measured: 64 pegs asked, 16 hit by rays)."""
+PEGS_PER_CELL = 8.0
+"""Mean pegs per grid cell when grouping pegs into tiles [-]."""
+
+
+def peg_tiles(positions: np.ndarray, max_per_tile: int = MAX_PEGS_PER_TILE) -> list[np.ndarray]:
+    """Indices into (n, 2) `positions` grouping neighbouring pegs into tiles of at most
+    `max_per_tile`; every peg is in exactly one tile, in a fixed order.
+
+    Pegs go into square grid cells holding PEGS_PER_CELL on average, and a cell with more than
+    `max_per_tile` is split along x. Each tile becomes one static body: PyBullet updates every
+    body's bounding box at every step, so a separate body per peg cost 0.19 us per peg per step
+    (3136 pegs: 657 against 48 us with none), while tiles of 16 cost 118 us.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    n = len(positions)
+    if n == 0:
+        return []
+    low = positions.min(axis=0)
+    extent = np.maximum(positions.max(axis=0) - low, 1e-9)
+    cell = math.sqrt(float(extent[0] * extent[1]) * PEGS_PER_CELL / n) if n > PEGS_PER_CELL else float(extent.max()) + 1.0
+    ij = np.floor((positions - low) / max(cell, 1e-9)).astype(np.int64)
+    order = np.lexsort((positions[:, 0], ij[:, 0], ij[:, 1]))
+    tiles: list[np.ndarray] = []
+    start = 0
+    while start < n:
+        stop = start
+        key = tuple(ij[order[start]])
+        while stop < n and tuple(ij[order[stop]]) == key:
+            stop += 1
+        cell_idx = order[start:stop]
+        tiles.extend(np.array_split(cell_idx, -(-len(cell_idx) // max_per_tile)))
+        start = stop
+    return tiles

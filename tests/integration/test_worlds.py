@@ -170,12 +170,19 @@ def test_pegs_keep_their_spacing_and_stand_on_the_ground(client):
     cfg = PegArrayWorld(region_m=[2.0, 2.0], density_per_m2=4.0, min_spacing_m=0.3)
     world = build_world(client, cfg, seed=5, cache_dir=None)
     positions = world.recipe.peg_positions
-    assert len(positions) == len(world.obstacle_ids) == 16
+    assert len(positions) == 16
     gaps = [np.linalg.norm(a - b) for a, b in itertools.combinations(positions, 2)]
     assert min(gaps) >= cfg.min_spacing_m
     assert np.all(np.abs(positions) <= 1.0)
-    placed, _ = _poses(client, world.obstacle_ids)
-    assert np.allclose(placed[:, :2], positions) and np.allclose(placed[:, 2], cfg.height_m / 2)
+    # Every peg stands where the recipe says, in one of the tile bodies, with its full height,
+    # and nothing stands half a spacing beside it (a compound silently drops shapes past 16).
+    down = client.rayTestBatch([[x, y, 1.0] for x, y in positions], [[x, y, 0.001] for x, y in positions])
+    assert all(hit[0] in world.obstacle_ids for hit in down)
+    assert np.allclose([hit[3][2] for hit in down], cfg.height_m)
+    beside = positions + [cfg.min_spacing_m / 2, 0.0]
+    clear = [p for p in beside if np.min(np.linalg.norm(positions - p, axis=1)) > cfg.diameter_m]
+    misses = client.rayTestBatch([[x, y, 1.0] for x, y in clear], [[x, y, 0.001] for x, y in clear])
+    assert clear and all(hit[0] not in world.obstacle_ids for hit in misses)
     again, _ = world_recipe(cfg, seed=5, cache_dir=None)
     other, _ = world_recipe(cfg, seed=6, cache_dir=None)
     assert again == world.recipe and other != world.recipe
@@ -291,3 +298,13 @@ def test_default_worlds_build(client, tmp_path, path):
     if cfg.type == "rock_pile":
         assert world.recipe.n_rocks + world.info["dropped_rocks"] == cfg.rocks
     assert yaml.safe_load(path.read_text())["type"] == world.recipe.kind
+
+
+def test_a_large_peg_array_is_built_whole_in_tiles(client):
+    cfg = PegArrayWorld(region_m=[6.0, 6.0], density_per_m2=16.0, min_spacing_m=0.12, max_attempts=100000)
+    world = build_world(client, cfg, seed=2, cache_dir=None)
+    positions = world.recipe.peg_positions
+    assert len(positions) == 576 and len(world.obstacle_ids) < len(positions) / 4
+    down = client.rayTestBatch([[x, y, 1.0] for x, y in positions], [[x, y, 0.001] for x, y in positions])
+    assert all(hit[0] in world.obstacle_ids for hit in down)
+    assert world.info["pegs"] == 576
