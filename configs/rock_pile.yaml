@@ -18,3 +18,5 @@ trial:
   duration_s: 120.0
   poses: 5
   repeats: 4
+video:
+  fps: 2.0        # a frame of the 3150-rock pile costs about 0.1 s with the CPU renderer

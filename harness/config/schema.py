@@ -272,7 +272,7 @@ class RockPileWorld(WorldBase):
     """The paper's 3D environment: a settled pile of random convex rocks."""
 
     type: Literal["rock_pile"] = "rock_pile"
-    rocks: int = Field(60, ge=1, le=2000, description="number of rocks [-]")
+    rocks: int = Field(60, ge=1, le=20000, description="number of rocks [-]")
     region_m: list[float] = Field([2.5, 2.5], min_length=2, max_length=2, description="[x, y] drop region [m]")
     radius_m: list[float] = Field(
         [0.05, 0.12], min_length=2, max_length=2, description="[min, max] rock radius, log-uniform [m]"

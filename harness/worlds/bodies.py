@@ -13,7 +13,7 @@ from typing import Optional, Sequence
 import numpy as np
 from harness.sim.quiet import pybullet
 from harness.sim.quiet import bullet_client
-from harness.worlds.pegs import peg_tiles
+from harness.worlds.tiles import spatial_tiles
 
 GROUND_COLOR = (0.62, 0.60, 0.52, 1.0)
 """RGBA of the ground's visual box."""
@@ -98,10 +98,10 @@ def add_pegs(
     client: bullet_client.BulletClient, positions: np.ndarray, diameter_m: float, height_m: float, friction: float
 ) -> list[int]:
     """Static vertical cylinders standing on z = 0 at (n, 2) `positions` [m], grouped into tiles of
-    neighbouring pegs (`peg_tiles`), one static body per tile; returns the tiles' body ids."""
+    neighbouring pegs (`spatial_tiles`), one static body per tile; returns the tiles' body ids."""
     radius = diameter_m / 2
     ids = []
-    for tile in peg_tiles(positions):
+    for tile in spatial_tiles(positions):
         pegs = np.asarray(positions, dtype=np.float64)[tile]
         centre = pegs.mean(axis=0)
         frames = [[float(x), float(y), 0.0] for x, y in pegs - centre]
@@ -121,6 +121,58 @@ def add_pegs(
             baseCollisionShapeIndex=collision,
             baseVisualShapeIndex=visual,
             basePosition=[float(centre[0]), float(centre[1]), height_m / 2],
+            useMaximalCoordinates=True,
+        )
+        client.changeDynamics(body, -1, lateralFriction=friction, restitution=0.0)
+        ids.append(body)
+    return ids
+
+
+def add_static_rock_tiles(
+    client: bullet_client.BulletClient,
+    objs: Sequence[Path],
+    positions: np.ndarray,
+    orientations: np.ndarray,
+    friction: float,
+    colors: np.ndarray,
+) -> list[int]:
+    """Frozen rocks as static tiles of neighbouring rocks (`spatial_tiles`), one body per tile;
+    returns the tiles' body ids.
+
+    objs: one OBJ file per rock, its hull in the rock's body frame; positions (n, 3) [m] and
+    orientations (n, 4) [x, y, z, w] of the rock frames; colors (n, 4) RGBA. PyBullet makes each
+    shape the convex hull of its OBJ's vertices, the same hull `add_rock` builds from vertices
+    (the OBJ text rounds vertices by at most 1e-8 m). Shapes read from files also avoid the
+    memory PyBullet keeps per collision shape created from vertices.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    ids = []
+    for tile in spatial_tiles(positions[:, :2]):
+        centre = positions[tile].mean(axis=0)
+        k = len(tile)
+        files = [str(objs[i]) for i in tile]
+        frames = [[float(v) for v in positions[i] - centre] for i in tile]
+        turns = [[float(v) for v in orientations[i]] for i in tile]
+        collision = client.createCollisionShapeArray(
+            [pybullet.GEOM_MESH] * k,
+            fileNames=files,
+            meshScales=[[1.0, 1.0, 1.0]] * k,
+            collisionFramePositions=frames,
+            collisionFrameOrientations=turns,
+        )
+        visual = client.createVisualShapeArray(
+            [pybullet.GEOM_MESH] * k,
+            fileNames=files,
+            meshScales=[[1.0, 1.0, 1.0]] * k,
+            visualFramePositions=frames,
+            visualFrameOrientations=turns,
+            rgbaColors=[[float(c) for c in colors[i]] for i in tile],
+        )
+        body = client.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=collision,
+            baseVisualShapeIndex=visual,
+            basePosition=[float(v) for v in centre],
             useMaximalCoordinates=True,
         )
         client.changeDynamics(body, -1, lateralFriction=friction, restitution=0.0)

@@ -22,7 +22,7 @@ from harness.sim.quiet import bullet_client
 
 from harness.config.schema import FlatWorld, PegArrayWorld, RockPileWorld
 from harness.worlds import cache
-from harness.worlds.bodies import add_ground, add_pegs, add_rock
+from harness.worlds.bodies import add_ground, add_pegs, add_rock, add_static_rock_tiles
 from harness.worlds.files import write_obj
 from harness.worlds.pegs import sample_peg_positions
 from harness.worlds.pile import drop_poses, generate_rocks, settle_pile
@@ -126,26 +126,31 @@ def rock_obj_path(folder: Path, recipe: WorldRecipe, index: int) -> Path:
 
 
 def _add_rocks(client: bullet_client.BulletClient, recipe: WorldRecipe, visual_dir: Path) -> list[int]:
+    """Frozen rocks as static tiles (`add_static_rock_tiles`), loose ones one body each."""
     visual_dir.mkdir(parents=True, exist_ok=True)
-    ids = []
+    objs = []
     for i in range(recipe.n_rocks):
-        obj = rock_obj_path(visual_dir, recipe, i)
-        write_obj(obj, recipe.rock_vertices[i], recipe.rock_faces[i])
-        ids.append(
-            add_rock(
-                client,
-                recipe.rock_vertices[i],
-                recipe.rock_masses[i],
-                recipe.rock_inertia[i],
-                recipe.rock_positions[i],
-                recipe.rock_orientations[i],
-                recipe.obstacle_friction,
-                static=recipe.rock_static,
-                visual_obj=obj,
-                color=recipe.rock_colors[i],
-            )
+        objs.append(rock_obj_path(visual_dir, recipe, i))
+        write_obj(objs[-1], recipe.rock_vertices[i], recipe.rock_faces[i])
+    if recipe.rock_static:
+        return add_static_rock_tiles(
+            client, objs, recipe.rock_positions, recipe.rock_orientations, recipe.obstacle_friction, recipe.rock_colors
         )
-    return ids
+    return [
+        add_rock(
+            client,
+            recipe.rock_vertices[i],
+            recipe.rock_masses[i],
+            recipe.rock_inertia[i],
+            recipe.rock_positions[i],
+            recipe.rock_orientations[i],
+            recipe.obstacle_friction,
+            static=False,
+            visual_obj=objs[i],
+            color=recipe.rock_colors[i],
+        )
+        for i in range(recipe.n_rocks)
+    ]
 
 
 def _fresh_recipe(cfg: WorldCfg, seed: int, key: str) -> tuple[WorldRecipe, float]:

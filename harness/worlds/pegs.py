@@ -1,5 +1,4 @@
-"""Peg positions of the planar peg array (rejection sampling with a minimum spacing) and their
-grouping into tiles, the static bodies that hold them in PyBullet."""
+"""Peg positions of the planar peg array: rejection sampling with a minimum spacing."""
 
 from __future__ import annotations
 
@@ -79,41 +78,3 @@ def _too_close(
                 if dx * dx + dy * dy < min_sq:
                     return True
     return False
-
-
-MAX_PEGS_PER_TILE = 16
-"""PyBullet's limit on the shapes of one compound collision or visual shape; createCollisionShapeArray
-drops the rest without an error (measured: 64 pegs asked, 16 hit by rays)."""
-PEGS_PER_CELL = 8.0
-"""Mean pegs per grid cell when grouping pegs into tiles [-]."""
-
-
-def peg_tiles(positions: np.ndarray, max_per_tile: int = MAX_PEGS_PER_TILE) -> list[np.ndarray]:
-    """Indices into (n, 2) `positions` grouping neighbouring pegs into tiles of at most
-    `max_per_tile`; every peg is in exactly one tile, in a fixed order.
-
-    Pegs go into square grid cells holding PEGS_PER_CELL on average, and a cell with more than
-    `max_per_tile` is split along x. Each tile becomes one static body: PyBullet updates every
-    body's bounding box at every step, so a separate body per peg cost 0.19 us per peg per step
-    (3136 pegs: 657 against 48 us with none), while tiles of 16 cost 118 us.
-    """
-    positions = np.asarray(positions, dtype=np.float64)
-    n = len(positions)
-    if n == 0:
-        return []
-    low = positions.min(axis=0)
-    extent = np.maximum(positions.max(axis=0) - low, 1e-9)
-    cell = math.sqrt(float(extent[0] * extent[1]) * PEGS_PER_CELL / n) if n > PEGS_PER_CELL else float(extent.max()) + 1.0
-    ij = np.floor((positions - low) / max(cell, 1e-9)).astype(np.int64)
-    order = np.lexsort((positions[:, 0], ij[:, 0], ij[:, 1]))
-    tiles: list[np.ndarray] = []
-    start = 0
-    while start < n:
-        stop = start
-        key = tuple(ij[order[start]])
-        while stop < n and tuple(ij[order[stop]]) == key:
-            stop += 1
-        cell_idx = order[start:stop]
-        tiles.extend(np.array_split(cell_idx, -(-len(cell_idx) // max_per_tile)))
-        start = stop
-    return tiles

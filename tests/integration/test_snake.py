@@ -387,11 +387,15 @@ def test_flat_ground_progress_does_not_depend_on_heading(flat_anisotropic, tmp_p
 # ---------------------------------------------------------------------- rock pile trials ---
 @pytest.fixture(scope="module")
 def pile_setup(tmp_path_factory):
-    """The default rock pile experiment, a cache dir (HARNESS_CACHE_DIR if set, else a temporary
-    one: the 350-rock pile then settles once here, ~10 s) and the calibrated friction offsets."""
+    """The default rock pile experiment on a 3.5 m cut of its pile at the same rock density
+    (350 rocks; the full 3150-rock pile takes minutes to settle), a cache dir
+    (HARNESS_CACHE_DIR if set, else a temporary one: the cut then settles once here, ~10 s) and
+    the calibrated friction offsets."""
     from harness.sim.calibration import friction_offsets
 
-    cfg = load_experiment(ROOT / "configs" / "rock_pile.yaml")
+    full = load_experiment(ROOT / "configs" / "rock_pile.yaml")
+    rocks = round(full.world.rocks * 3.5**2 / (full.world.region_m[0] * full.world.region_m[1]))
+    cfg = load_experiment(ROOT / "configs" / "rock_pile.yaml", [f"world.rocks={rocks}", "world.region_m=[3.5, 3.5]"])
     explicit = os.environ.get("HARNESS_CACHE_DIR")
     cache_dir = Path(explicit).expanduser() if explicit else tmp_path_factory.mktemp("harness_cache")
     offsets = friction_offsets(cfg, cache_dir)

@@ -23,6 +23,7 @@ from harness.config.load import load_world_file
 from harness.config.schema import FlatWorld, PegArrayWorld, RockPileWorld, StartRegion, WorldConfig
 from harness.errors import WorldBuildError
 from harness.worlds import World, WorldRecipe, build_world, default_cache_dir, world_recipe
+from harness.worlds.bodies import add_rock
 from harness.worlds.cache import INDEX_NAME, entry_dir, world_key
 
 pytestmark = pytest.mark.sim
@@ -103,16 +104,47 @@ def test_recipe_is_finite_and_well_formed(pile_recipe):
 
 
 # --------------------------------------------------------------------------- settled piles ---
-def test_frozen_rocks_are_static_and_never_move(client, pile_recipe):
+def _individual_rocks(sim, recipe: WorldRecipe) -> list[int]:
+    """The recipe's rocks as one static body each, hulls from vertices: the reference geometry."""
+    return [
+        add_rock(sim, recipe.rock_vertices[i], 0.0, (0, 0, 0), recipe.rock_positions[i], recipe.rock_orientations[i],
+                 recipe.obstacle_friction, static=True)
+        for i in range(recipe.n_rocks)
+    ]  # fmt: skip
+
+
+def _ray_grid(sim, half: float, n: int = 60) -> np.ndarray:
+    """(n * n, 4): body id and hit point of vertical rays on a grid over [-half, half]^2."""
+    xs = np.linspace(-half, half, n)
+    starts = [[x, y, 2.0] for x in xs for y in xs]
+    hits = sim.rayTestBatch(starts, [[x, y, -0.5] for x, y, _ in starts])
+    return np.array([[h[0], *h[3]] for h in hits])
+
+
+def test_frozen_rocks_are_static_tiles_with_the_recipe_geometry(client, pile_recipe):
     world = build_world(client, small_pile(), seed=11, cache_dir=None)
     assert world.recipe == pile_recipe
-    assert len(world.obstacle_ids) == pile_recipe.n_rocks
+    assert 1 <= len(world.obstacle_ids) < pile_recipe.n_rocks
     assert all(client.getDynamicsInfo(i, -1)[0] == 0.0 for i in world.obstacle_ids)
     before = _poses(client, world.obstacle_ids)
-    assert np.allclose(before[0], pile_recipe.rock_positions, atol=1e-9)
     _step(client, 1.0)
     after = _poses(client, world.obstacle_ids)
     assert np.array_equal(before[0], after[0]) and np.array_equal(before[1], after[1])
+    # The tiles' hulls (read from the OBJ files) are the hulls built from the recipe's vertices.
+    tiled = _ray_grid(client, 0.6)
+    reference = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+    try:
+        reference_ids = _individual_rocks(reference, pile_recipe)
+        single = _ray_grid(reference, 0.6)
+    finally:
+        reference.disconnect()
+    on_rock = np.isin(tiled[:, 0], world.obstacle_ids)
+    assert np.array_equal(on_rock, np.isin(single[:, 0], reference_ids)) and on_rock.mean() > 0.1
+    gaps = np.abs(tiled[on_rock, 3] - single[on_rock, 3])
+    # Rays against convex hulls converge only to about 1e-5 m (GJK): measured median 1.5e-9 m,
+    # largest 4.5e-5 m.
+    assert np.median(gaps) < 1e-8 and np.max(gaps) < 1e-4
+    assert np.allclose(tiled[on_rock, 1:3], single[on_rock, 1:3], rtol=0, atol=1e-12)  # vertical rays
 
 
 def test_loose_rocks_stay_put(client):
@@ -130,14 +162,13 @@ def test_loose_rocks_stay_put(client):
     assert max(speeds) < cfg.settle_speed_m_s
 
 
-def test_rocks_do_not_interpenetrate(client):
-    world = build_world(client, small_pile(), seed=11, cache_dir=None)
+def test_rocks_do_not_interpenetrate(client, pile_recipe):
+    rocks = _individual_rocks(client, pile_recipe)
+    ground = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
     pair_gaps = [
-        point[8]
-        for a, b in itertools.combinations(world.obstacle_ids, 2)
-        for point in client.getClosestPoints(a, b, distance=0.01)
+        point[8] for a, b in itertools.combinations(rocks, 2) for point in client.getClosestPoints(a, b, distance=0.01)
     ]
-    ground_gaps = [point[8] for a in world.obstacle_ids for point in client.getClosestPoints(a, world.ground_id, 0.01)]
+    ground_gaps = [point[8] for a in rocks for point in client.getClosestPoints(a, ground, 0.01)]
     assert pair_gaps, "a settled pile has rocks touching each other"
     assert min(pair_gaps) >= -PENETRATION_TOL_M
     assert min(ground_gaps) >= -PENETRATION_TOL_M
@@ -146,11 +177,8 @@ def test_rocks_do_not_interpenetrate(client):
 def test_rock_visuals_are_distinct_obj_files_and_ground_has_a_visual(client, tmp_path):
     world = build_world(client, small_pile(), seed=11, cache_dir=tmp_path)
     assert client.getVisualShapeData(world.ground_id), "the EGL renderer needs a ground visual"
-    files = []
-    for body in world.obstacle_ids:
-        (shape,) = client.getVisualShapeData(body)
-        files.append(Path(shape[4].decode()))
-    assert len(set(files)) == len(files)
+    files = [Path(shape[4].decode()) for body in world.obstacle_ids for shape in client.getVisualShapeData(body)]
+    assert len(set(files)) == len(files) == world.recipe.n_rocks
     assert all(f.parent == entry_dir(tmp_path, world.recipe.key) and f.exists() for f in files)
 
 
@@ -289,9 +317,19 @@ def test_default_cache_dir_follows_the_environment(monkeypatch, tmp_path):
 
 
 # ------------------------------------------------------------------------- default worlds ---
+def cut_to(cfg: WorldConfig, side_m: float) -> WorldConfig:
+    """The same world over a side_m x side_m region at the same obstacle density. Settling the
+    shipped 3150-rock, 10.5 m pile takes about 4 minutes on 2 cores, once per seed (then cached);
+    the tests build its 3.5 m cut, which has the same rocks per m^2, sizes and layers."""
+    if cfg.type != "rock_pile" or cfg.region_m[0] <= side_m:
+        return cfg
+    scale = side_m * side_m / (cfg.region_m[0] * cfg.region_m[1])
+    return cfg.model_copy(update={"region_m": [side_m, side_m], "rocks": int(round(cfg.rocks * scale))})
+
+
 @pytest.mark.parametrize("path", sorted(WORLDS_DIR.glob("*.yaml")), ids=lambda p: p.stem)
 def test_default_worlds_build(client, tmp_path, path):
-    cfg = TypeAdapter(WorldConfig).validate_python(load_world_file(path))
+    cfg = cut_to(TypeAdapter(WorldConfig).validate_python(load_world_file(path)), 3.5)
     world = build_world(client, cfg, seed=0, cache_dir=tmp_path)
     assert isinstance(world, World) and world.info["cache"] == "miss"
     assert client.getNumBodies() == 1 + len(world.obstacle_ids)

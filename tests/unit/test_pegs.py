@@ -1,4 +1,4 @@
-"""Peg sampling and tiling, without the simulator."""
+"""Peg sampling and obstacle tiling, without the simulator."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import pytest
 
 from harness.config.schema import PegArrayWorld
 from harness.errors import WorldBuildError
-from harness.worlds.pegs import MAX_PEGS_PER_TILE, packing_bound, peg_tiles, sample_peg_positions
+from harness.worlds.pegs import packing_bound, sample_peg_positions
+from harness.worlds.tiles import MAX_SHAPES_PER_BODY, spatial_tiles
 
 
 def _min_gap(positions: np.ndarray) -> float:
@@ -50,20 +51,20 @@ def test_packing_bound_holds_for_a_hexagonal_lattice_and_rejects_more_at_once():
 @pytest.mark.parametrize("n", [0, 1, 15, 16, 17, 4096])
 def test_tiles_hold_every_peg_once_and_at_most_sixteen(n):
     positions = np.random.default_rng(n).uniform(-8.0, 8.0, size=(n, 2))
-    tiles = peg_tiles(positions)
+    tiles = spatial_tiles(positions)
     joined = np.concatenate(tiles) if tiles else np.zeros(0, dtype=int)
     assert sorted(joined.tolist()) == list(range(n))
-    assert all(1 <= len(t) <= MAX_PEGS_PER_TILE for t in tiles)
+    assert all(1 <= len(t) <= MAX_SHAPES_PER_BODY for t in tiles)
     if n == 4096:
         # neighbours: a tile spans one grid cell of about sqrt(8 / 16 per m^2) = 0.71 m
         assert max(np.ptp(positions[t], axis=0).max() for t in tiles) < 1.0
-        assert peg_tiles(positions)[5].tolist() == tiles[5].tolist()
+        assert spatial_tiles(positions)[5].tolist() == tiles[5].tolist()
 
 
 def test_tiles_of_pegs_on_a_line_and_of_a_dense_cluster():
     line = np.stack([np.linspace(0.0, 5.0, 50), np.zeros(50)], axis=1)
     cluster = np.random.default_rng(0).uniform(0.0, 0.01, size=(40, 2))
     for positions in (line, cluster, np.concatenate([line, cluster])):
-        tiles = peg_tiles(positions)
+        tiles = spatial_tiles(positions)
         assert sorted(itertools.chain.from_iterable(t.tolist() for t in tiles)) == list(range(len(positions)))
-        assert all(len(t) <= MAX_PEGS_PER_TILE for t in tiles)
+        assert all(len(t) <= MAX_SHAPES_PER_BODY for t in tiles)
