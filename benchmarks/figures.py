@@ -1,6 +1,6 @@
 """The measurements behind `benchmarks/bench.py` (run that script; see README.md).
 
-Figures, all on the default rock pile (configs/rock_pile.yaml, 350 rocks):
+Figures, all on the default rock pile (configs/rock_pile.yaml):
 
 1. trial loop overhead: `run_trial` (controller DS) against a raw PyBullet loop on the same
    world, snake, pose and number of physics steps (settle included on both sides), world

@@ -15,4 +15,5 @@ density_kg_m3: 2600.0
 friction: 0.8
 ground_friction: 1.0
 freeze: true
+settle_time_cap_s: 60.0   # 3150 rocks: two of four piles were not still after 20 s
 start_region: {center_m: [0.0, 0.0], size_m: [1.0, 1.0]}

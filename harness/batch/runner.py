@@ -9,8 +9,10 @@ Layout of a run folder (results/<experiment>/ or --out):
 
 Every file is written atomically. A trial whose `trial.json` exists with the same config hash
 is finished and skipped on a rerun (resume); `--fresh` deletes the old trials first. Workers are
-recycled every `RECYCLE_EVERY` trials (PyBullet leaks ~4 MiB per 350-rock build through
-mesh collision shapes made from vertices; at 4 trials a worker stays within ~7 % of its first). Each trial owns
+recycled every `RECYCLE_EVERY` trials: PyBullet keeps memory for every mesh collision shape made
+from vertices (4.1 MiB per 350-rock build when rocks were built that way). Frozen rocks are now
+read from OBJ files and no longer grow a process (0.0 MiB per build, measured over 8 builds of a
+350-rock pile), but loose rocks still use vertices, so workers are still recycled. Each trial owns
 its seeds and client, so results do not depend on the number of workers or their order.
 """
 

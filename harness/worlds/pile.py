@@ -217,8 +217,9 @@ def _step_until_still(client: bullet_client.BulletClient, bodies: list[int], cfg
             if steps >= min_steps and still_checks >= hold_checks:
                 return steps
     raise WorldBuildError(
-        f"world.settle_time_cap_s: rock pile ({cfg.rocks} rocks, seed {seed}) still moving after "
-        f"{cfg.settle_time_cap_s} s (fastest rock {top_speed:.3g} m/s >= settle_speed_m_s={cfg.settle_speed_m_s})"
+        f"world.settle_time_cap_s: rock pile ({cfg.rocks} rocks, seed {seed}) not still after "
+        f"{cfg.settle_time_cap_s} s (every rock below settle_speed_m_s={cfg.settle_speed_m_s} for {SETTLE_HOLD_S} s; "
+        f"fastest rock at the last check {top_speed:.3g} m/s); raise the cap"
     )
 
 

@@ -40,6 +40,8 @@ def trial_rows(folder: Path) -> list[dict]:
     half = obstacle_half_extent(folder)
     rows = []
     for trial in sorted((folder / "trials").iterdir()):
+        if not (trial / "trial.json").exists() or not (trial / "timeseries.npz").exists():
+            continue  # running, or recorded without its time series
         record = json.loads((trial / "trial.json").read_text())
         if record["status"] != "ok":
             continue
@@ -91,6 +93,8 @@ def main() -> int:
     parser.add_argument("folder", type=Path, nargs="+", help="results folder(s) with trials/*/timeseries.npz")
     args = parser.parse_args()
     for folder in args.folder:
+        if not (folder / "trials").is_dir() or not (folder / "config.resolved.yaml").exists():
+            parser.exit(2, f"paths.py: {folder}: not a results folder with trials/ and config.resolved.yaml\n")
         print(f"{folder}:\n{path_table(folder)}\n")
     return 0
 

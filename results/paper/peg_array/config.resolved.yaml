@@ -8,15 +8,15 @@ world:
   start_region:
     center_m: [0.0, 0.0]
     size_m: [1.0, 1.0]
-  extent_m: 10.0
+  extent_m: 12.0
   type: peg_array
-  region_m: [4.0, 4.0]
-  density_per_m2: 8.0
+  region_m: [16.0, 16.0]
+  density_per_m2: 16.0
   diameter_m: 0.05
   height_m: 0.15
-  min_spacing_m: 0.25
+  min_spacing_m: 0.12
   friction: 0.5
-  max_attempts: 20000
+  max_attempts: 200000
 snake:
   modules: 16
   module_length_m: 0.0639
