@@ -10,8 +10,8 @@ world:
     size_m: [1.0, 1.0]
   extent_m: 10.0
   type: rock_pile
-  rocks: 350
-  region_m: [3.5, 3.5]
+  rocks: 3150
+  region_m: [10.5, 10.5]
   radius_m: [0.06, 0.14]
   irregularity: 0.2
   squash: [0.5, 1.0]
@@ -20,7 +20,7 @@ world:
   friction: 0.8
   layers: 2.0
   settle_speed_m_s: 0.01
-  settle_time_cap_s: 20.0
+  settle_time_cap_s: 60.0
   freeze: true
 snake:
   modules: 16
@@ -68,7 +68,7 @@ video:
   which: first_repeat
   width: 320
   height: 240
-  fps: 10.0
+  fps: 2.0
   format: mp4
   renderer: tiny
   overlay: true
