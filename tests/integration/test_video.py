@@ -304,7 +304,8 @@ def _record_trial(
         rec = VideoRecorder(client, cfg.video, trial_dir, renderer, "DS")
 
         def push_peg(t: float) -> None:
-            # A "loose" obstacle: one peg moves next to the robot, so re-rendering needs its poses.
+            # A "loose" obstacle: one tile of pegs moves next to the robot, so re-rendering needs
+            # its poses.
             centroid = snake.centroid()
             pos = [centroid[0] + 0.15 + 0.1 * t, centroid[1] + 0.1, cfg.world.height_m / 2]
             client.resetBasePositionAndOrientation(world.obstacle_ids[0], pos, [0, 0, 0, 1])
@@ -350,7 +351,8 @@ def test_render_trial_reproduces_the_recording(tmp_path: Path, monkeypatch: pyte
 
 def test_render_trial_restores_recorded_obstacle_poses(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("HARNESS_CACHE_DIR", str(tmp_path / "cache"))
-    world = PegArrayWorld(region_m=[2.0, 2.0], density_per_m2=2.0, min_spacing_m=0.4)
+    # 27 pegs in several static tiles (harness.worlds.tiles); the first tile is moved as a whole.
+    world = PegArrayWorld(region_m=[3.0, 3.0], density_per_m2=3.0, min_spacing_m=0.4)
     cfg = ExperimentConfig(world=world)
     trial_dir = _fake_experiment(tmp_path, cfg, world_seed=4)
     original, obstacles = _record_trial(cfg, 4, trial_dir, move_obstacle=True)
