@@ -100,9 +100,10 @@ def add_pegs(
     """Static vertical cylinders standing on z = 0 at (n, 2) `positions` [m], grouped into tiles of
     neighbouring pegs (`spatial_tiles`), one static body per tile; returns the tiles' body ids."""
     radius = diameter_m / 2
+    positions = np.asarray(positions, dtype=np.float64)
     ids = []
     for tile in spatial_tiles(positions):
-        pegs = np.asarray(positions, dtype=np.float64)[tile]
+        pegs = positions[tile]
         centre = pegs.mean(axis=0)
         frames = [[float(x), float(y), 0.0] for x, y in pegs - centre]
         k = len(pegs)
@@ -116,15 +117,7 @@ def add_pegs(
             visualFramePositions=frames,
             rgbaColors=[list(PEG_COLOR)] * k,
         )
-        body = client.createMultiBody(
-            baseMass=0,
-            baseCollisionShapeIndex=collision,
-            baseVisualShapeIndex=visual,
-            basePosition=[float(centre[0]), float(centre[1]), height_m / 2],
-            useMaximalCoordinates=True,
-        )
-        client.changeDynamics(body, -1, lateralFriction=friction, restitution=0.0)
-        ids.append(body)
+        ids.append(_static_tile(client, collision, visual, [float(centre[0]), float(centre[1]), height_m / 2], friction))
     return ids
 
 
@@ -168,13 +161,21 @@ def add_static_rock_tiles(
             visualFrameOrientations=turns,
             rgbaColors=[[float(c) for c in colors[i]] for i in tile],
         )
-        body = client.createMultiBody(
-            baseMass=0.0,
-            baseCollisionShapeIndex=collision,
-            baseVisualShapeIndex=visual,
-            basePosition=[float(v) for v in centre],
-            useMaximalCoordinates=True,
-        )
-        client.changeDynamics(body, -1, lateralFriction=friction, restitution=0.0)
-        ids.append(body)
+        ids.append(_static_tile(client, collision, visual, [float(v) for v in centre], friction))
     return ids
+
+
+def _static_tile(
+    client: bullet_client.BulletClient, collision: int, visual: int, position: Sequence[float], friction: float
+) -> int:
+    """One static tile body (maximal coordinates) of compound `collision` and `visual` shapes at
+    `position` [m], with lateral `friction` [-]; returns its body id."""
+    body = client.createMultiBody(
+        baseMass=0.0,
+        baseCollisionShapeIndex=collision,
+        baseVisualShapeIndex=visual,
+        basePosition=list(position),
+        useMaximalCoordinates=True,
+    )
+    client.changeDynamics(body, -1, lateralFriction=friction, restitution=0.0)
+    return body

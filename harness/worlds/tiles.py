@@ -37,16 +37,11 @@ def spatial_tiles(xy: np.ndarray, max_per_tile: int = MAX_SHAPES_PER_BODY) -> li
         cell = math.sqrt(float(extent[0] * extent[1]) * SHAPES_PER_CELL / n)
     else:
         cell = float(extent.max()) + 1.0
-    ij = np.floor((xy - low) / max(cell, 1e-9)).astype(np.int64)
+    ij = np.floor((xy - low) / cell).astype(np.int64)
     order = np.lexsort((xy[:, 0], ij[:, 0], ij[:, 1]))
+    sorted_ij = ij[order]
+    starts = np.flatnonzero(np.any(sorted_ij[1:] != sorted_ij[:-1], axis=1)) + 1
     tiles: list[np.ndarray] = []
-    start = 0
-    while start < n:
-        stop = start
-        key = tuple(ij[order[start]])
-        while stop < n and tuple(ij[order[stop]]) == key:
-            stop += 1
-        cell_idx = order[start:stop]
+    for cell_idx in np.split(order, starts):
         tiles.extend(np.array_split(cell_idx, -(-len(cell_idx) // max_per_tile)))
-        start = stop
     return tiles
