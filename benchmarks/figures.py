@@ -41,16 +41,18 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 import psutil
 
-from harness.batch.runner import RECYCLE_EVERY, execute_trial, plan_trials, run_batch
-from harness.batch.seeds import TrialSeeds, trial_seeds, world_seed
+from harness.experiment.batch import RECYCLE_EVERY, execute_trial, run_batch
+from harness.experiment.plan import plan_trials
+from harness.core.seeds import TrialSeeds, trial_seeds, world_seed
 from harness.config.load import load_experiment
 from harness.config.schema import ExperimentConfig
 from harness.control.build import controller_params
-from harness.outputs.render import FollowCamera, FrameRenderer, draw_overlay, renderer_flag
-from harness.outputs.video import VideoRecorder
+from harness.core.bullet import renderer_flag
+from harness.experiment.render import FollowCamera, FrameRenderer, draw_overlay
+from harness.experiment.video import VideoObserver, VideoRecorder
 from harness.sim import trial as trial_module
 from harness.sim.calibration import friction_offsets
-from harness.sim.quiet import c_stdout_silenced, pybullet
+from harness.core.bullet import c_stdout_silenced, pybullet
 from harness.sim.scene import Scene, build_scene, draw_pose, jitter_pose, lay_snake
 from harness.sim.trial import TrialResult
 from harness.worlds import world_recipe
@@ -211,8 +213,12 @@ def harness_trial(ctx: Context, duration_s: float, video_dir: Path | None = None
     seeds = ctx.seeds()
     with timed_scene_builds() as builds:
         start = time.perf_counter()
+        observer = None
+        if video_dir is not None:
+            centre = ctx.cfg.world.start_region.center_m
+            observer = VideoObserver(ctx.cfg.video, video_dir, overview_target=(centre[0], centre[1], 0.0))
         result = trial_module.run_trial(
-            ctx.cfg, CONTROLLER, ctx.pose, seeds, ctx.offset_pair(), ctx.cache_dir, video_dir=video_dir, duration_s=duration_s
+            ctx.cfg, CONTROLLER, ctx.pose, seeds, ctx.offset_pair(), ctx.cache_dir, observer=observer, duration_s=duration_s
         )
         total = time.perf_counter() - start
     if result.status != "ok":
@@ -321,7 +327,7 @@ def figure_loop(ctx: Context, plan: Plan) -> LoopFigure:
     fig = LoopFigure()
     timing, result = harness_trial(ctx, plan.loop_s)
     fig.harness.append(timing)
-    setpoints = result.timeseries["setpoint"]
+    setpoints = result.timeseries.setpoint
     fig.control_steps = len(setpoints) - 1
     settle = settle_steps(ctx.cfg)
     fig.physics_steps = (settle + fig.control_steps) * ctx.cfg.trial.substeps
@@ -329,7 +335,7 @@ def figure_loop(ctx: Context, plan: Plan) -> LoopFigure:
     serpenoid = serpenoid_commands(ctx, fig.control_steps)
     timing, centroid = raw_trial(ctx, replay)
     fig.replay.append(timing)
-    deviation = float(np.max(np.abs(centroid - result.timeseries["centroid"][-1])))
+    deviation = float(np.max(np.abs(centroid - result.timeseries.centroid[-1])))
     fig.replay_identical, fig.replay_deviation_m = deviation == 0.0, deviation
     fig.serpenoid.append(raw_trial(ctx, serpenoid)[0])
     variants: list[Callable[[], None]] = [
@@ -423,7 +429,7 @@ def figure_profile(ctx: Context, plan: Plan) -> ProfileFigure:
         + _cumtime(stats, "robot/snake.py", "kinematics"),
         "motor command (Snake.command)": _cumtime(stats, "robot/snake.py", "command"),
         "torque sensor (TorqueSensor.update)": _cumtime(stats, "robot/sensing.py", "update"),
-        "stability check (check_stability)": _cumtime(stats, "sim/trial.py", "check_stability"),
+        "stability check (check_stability)": _cumtime(stats, "sim/metrics.py", "check_stability"),
         "loop body of run_trial (logging into arrays, bookkeeping)": sum(
             v[2] for k, v in stats.items() if k[0].endswith("sim/trial.py") and k[2] == "run_trial"
         ),
@@ -540,7 +546,7 @@ class BatchFigure:
         return median([m.per_minute / o.per_minute for m, o in zip(self.of(workers), self.of(1))])
 
 
-WORKER_MODULES = ("harness.batch.runner", "harness.sim.trial", "harness.worlds")
+WORKER_MODULES = ("harness.experiment.batch", "harness.sim.trial", "harness.worlds")
 
 
 def import_seconds(modules: Sequence[str], runs: int = 3) -> float:

@@ -10,15 +10,16 @@ import copy
 import hashlib
 import json
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, get_args
 
 import yaml
 from pydantic import TypeAdapter, ValidationError
 
 from harness.config.schema import ExperimentConfig, WorldConfig
-from harness.errors import ConfigError
+from harness.core.errors import ConfigError
 
-WORLD_TYPES = ("flat", "peg_array", "rock_pile")
+WORLD_TYPES = tuple(cls.model_fields["type"].default for cls in get_args(get_args(WorldConfig)[0]))
+"""The world kinds' `type` tags, read off the schema's union of world classes."""
 _WORLD_ADAPTER: TypeAdapter = TypeAdapter(WorldConfig)
 
 _BOUND_WORDS = {

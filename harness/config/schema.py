@@ -13,8 +13,7 @@ from typing import Annotated, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-CONTROLLER_NAMES = ("NC", "PDC", "NDC", "DS")
-ControllerName = Literal["NC", "PDC", "NDC", "DS"]
+from harness.core.names import ControllerName
 
 
 class Strict(BaseModel):

@@ -37,10 +37,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from harness.control import windows as win
+from harness.core.names import MODE_NAMES, MODE_NC, MODE_NDC, MODE_PDC  # noqa: F401 (re-exported for the law's users)
 
-MODE_NC, MODE_PDC, MODE_NDC = 0, 1, 2
 FILTER_CODES = {"NC": 0, "PDC": 1, "NDC": 2, "DS": 3}
-MODE_NAMES = ("NC", "PDC", "NDC")
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Travelling activation windows (paper eq. 5, with the missing `- 1`; NOTES section 1.3).
+"""Travelling activation windows (paper eq. 5, with the missing `- 1`; docs/MODEL.md, "Windows").
 
 Body coordinate s runs from 0 at the head to 1 at the tail (per plane). A window with left edge
 s_l and right edge s_r = s_l + L weighs joint s with the two-sigmoid bump

@@ -10,7 +10,7 @@ Actuation: PyBullet's implicit position motor per joint (POSITION_CONTROL), one 
 - forces = the joint torque limit; positionGain / velocityGain from `ActuatorConfig`.
 
 The motor is solved inside the constraint solver, so it is stable at 240 Hz where an explicit
-PD torque loop on these light links diverges (NOTES section 4). Joint torques are read back as
+PD torque loop on these light links diverges (docs/MODEL.md, "PyBullet pitfalls"). Joint torques are read back as
 `appliedJointMotorTorque` (see `sensing.py` for the sign convention).
 """
 
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from harness.sim.quiet import pybullet
+from harness.core.bullet import pybullet
 
 from harness.config.schema import SnakeConfig
 from harness.robot.urdf import link_centres

@@ -21,11 +21,10 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
-import tempfile
 from pathlib import Path
 
 from harness.config.schema import SnakeConfig
+from harness.core.atomic import atomic_write_text
 
 URDF_FORMAT_VERSION = 1
 
@@ -108,8 +107,5 @@ def write_snake_urdf(cfg: SnakeConfig, directory: Path) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"sea_snake_{digest}.urdf"
     if not path.exists():
-        fd, tmp = tempfile.mkstemp(dir=directory, suffix=".urdf.tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
+        atomic_write_text(path, text)
     return path

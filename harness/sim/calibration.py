@@ -1,4 +1,4 @@
-"""Friction-offset calibration of the absition (paper section III-A, NOTES section 1.6).
+"""Friction-offset calibration of the absition (paper section III-A; docs/MODEL.md, "Absition").
 
 Ground friction alone shifts A_d from A0 by a roughly constant amount. It is measured once per
 snake, skin, gait and admittance: NC on flat ground (no obstacles) for `calibration.duration_s`,
@@ -16,12 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.batch.seeds import TrialSeeds
 from harness.config.load import canonical_hash
 from harness.config.schema import ExperimentConfig, FlatWorld, PlaneConfig
 from harness.control import windows as win
 from harness.control.build import controller_params
-from harness.outputs.records import atomic_write_json, read_json
+from harness.core.atomic import atomic_write_json, read_json
+from harness.core.names import PLANES
+from harness.core.seeds import TrialSeeds
+from harness.sim.timeseries import TrialSeries
+from harness.sim.trial import run_trial
 
 log = logging.getLogger(__name__)
 
@@ -32,7 +35,7 @@ _IGNORED_PLANE_FIELDS = {"absition_thresholds_rad_s", "friction_offset_rad"}
 def calibration_key(cfg: ExperimentConfig) -> str:
     planes = {
         name: getattr(cfg.controller, name).model_dump(mode="json", exclude=_IGNORED_PLANE_FIELDS)
-        for name in ("lateral", "dorsal")
+        for name in PLANES
     }
     payload = {
         "version": CALIBRATION_VERSION,
@@ -44,12 +47,12 @@ def calibration_key(cfg: ExperimentConfig) -> str:
     return canonical_hash(payload)
 
 
-def _plane_offset(cfg: ExperimentConfig, plane: str, ts: dict, params) -> float:
+def _plane_offset(cfg: ExperimentConfig, plane: str, ts: TrialSeries, params) -> float:
     plane_params = getattr(params, plane)
     a0 = plane_params.a0
-    t = ts["t"]
-    ids = ts[f"{plane}_window_id"]
-    amp = ts[f"{plane}_amp"]
+    t = ts.t
+    ids = ts.plane(plane).window_id
+    amp = ts.plane(plane).amp
     alive = ids >= 0
     if plane_params.travel:
         left = win.left_edges(ids, 0.0, 0.0, plane_params.window_length, plane_params.c) + plane_params.speed * t[:, None]
@@ -65,8 +68,6 @@ def _plane_offset(cfg: ExperimentConfig, plane: str, ts: dict, params) -> float:
 
 def measure_offsets(cfg: ExperimentConfig, cache_dir: Path | None) -> dict:
     """Run the calibration (no cache): {"lateral": rad, "dorsal": rad, ...}."""
-    from harness.sim.trial import run_trial
-
     cal = cfg.controller.calibration
     flat = FlatWorld(ground_friction=cal.ground_friction)
     controller = cfg.controller.model_copy(

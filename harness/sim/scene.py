@@ -3,8 +3,12 @@
 Initial pose (same for every controller and repeat of one pose index; the repeat adds a small
 jitter): the robot's geometric centre at a uniform random point of the world's start region,
 a uniform random heading, the body straight along it (see `trial.py` for why). If it interpenetrates an
-obstacle, on a rock pile it is raised in 5 mm steps until clear (it then settles onto the
-rocks), elsewhere (pegs) the position and heading are drawn again from the same generator.
+obstacle, the world kind decides (`WorldKind.blocked_start`): "raise" lifts it in 5 mm steps until
+clear (on a rock pile it then settles onto the rocks); "redraw" draws the position and heading
+again from the same generator (pegs).
+
+`build_scene` is the one place where a scene is assembled: trials, previews and re-rendering
+all call it.
 """
 
 from __future__ import annotations
@@ -16,10 +20,12 @@ from pathlib import Path
 import numpy as np
 
 from harness.config.schema import ExperimentConfig
-from harness.errors import WorldBuildError
+from harness.core.bullet import new_client, prepare_renderer
+from harness.core.errors import WorldBuildError
 from harness.robot.snake import Snake, heading_quaternion
 from harness.robot.urdf import write_snake_urdf
-from harness.sim.physics import new_client
+from harness.worlds import World, build_world, default_cache_dir
+from harness.worlds.kind import kind_of
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +60,25 @@ def jitter_pose(pose: Pose, cfg: ExperimentConfig, rng: np.random.Generator) -> 
     return Pose(x=pose.x + float(dx), y=pose.y + float(dy), heading=pose.heading + float(dh))
 
 
+@dataclass
+class StartPose:
+    """The start of one (pose, repeat): the pose index's draw, its jittered copy, and the two
+    generators positioned as a trial leaves them (lay_snake may draw again from pose_rng, the
+    sensor noise comes from repeat_rng)."""
+
+    base: Pose
+    jittered: Pose
+    pose_rng: np.random.Generator
+    repeat_rng: np.random.Generator
+
+
+def start_pose(cfg: ExperimentConfig, seeds) -> StartPose:
+    """Draw the start of (pose, repeat) from its seeds, in the order every trial draws it."""
+    pose_rng, repeat_rng = seeds.pose_rng(), seeds.repeat_rng()
+    base = draw_pose(cfg, pose_rng)
+    return StartPose(base, jitter_pose(base, cfg, repeat_rng), pose_rng, repeat_rng)
+
+
 def _penetrates(client, snake: Snake) -> bool:
     client.performCollisionDetection()
     for contact in client.getContactPoints(bodyA=snake.body_id):
@@ -81,7 +106,7 @@ def lay_snake(cfg: ExperimentConfig, client, snake: Snake, pose: Pose, q0: np.nd
     placed = place_snake(client, snake, pose, q0)
     if not _penetrates(client, snake):
         return placed
-    if cfg.world.type == "rock_pile":
+    if kind_of(cfg.world).blocked_start == "raise":
         base, orn = client.getBasePositionAndOrientation(snake.body_id)
         raised = 0.0
         while raised < MAX_RAISE_M:
@@ -104,23 +129,27 @@ def lay_snake(cfg: ExperimentConfig, client, snake: Snake, pose: Pose, q0: np.nd
 @dataclass
 class Scene:
     client: object
-    world: object
+    world: World
     snake: Snake
     renderer: str | None
+    """"tiny" or "egl" when prepared for video (see `prepare_renderer`), else None."""
 
 
-def build_scene(cfg: ExperimentConfig, world_seed: int, cache_dir: Path | None, video: bool = False) -> Scene:
-    """Fresh client, renderer (if video), world, and the snake (not yet placed)."""
-    from harness.worlds import build_world
+def urdf_dir(cache_dir: Path | None) -> Path:
+    """Where the robot's URDF files go: the cache's `urdf/` (default cache when None)."""
+    return Path(cache_dir if cache_dir is not None else default_cache_dir()) / "urdf"
 
+
+def build_scene(cfg: ExperimentConfig, world_seed: int, cache_dir: Path | None, video=None) -> Scene:
+    """Fresh client, renderer (when `video`, the video settings, is given), world, and the snake
+    (not yet placed)."""
     client = new_client(cfg.trial.physics_rate_hz)
-    renderer = None
-    if video:
-        from harness.outputs.video import prepare_renderer
-
-        renderer = prepare_renderer(client, cfg.video)
-    world = build_world(client, cfg.world, world_seed, cache_dir)
-    urdf_dir = (cache_dir if cache_dir is not None else Path.cwd() / ".harness_cache") / "urdf"
-    urdf = write_snake_urdf(cfg.snake, urdf_dir)
-    snake = Snake.spawn(client, cfg.snake, urdf, (0.0, 0.0, 1.0), 0.0)
+    try:
+        renderer = prepare_renderer(client, video) if video is not None else None
+        world = build_world(client, cfg.world, world_seed, cache_dir)
+        urdf = write_snake_urdf(cfg.snake, urdf_dir(cache_dir))
+        snake = Snake.spawn(client, cfg.snake, urdf, (0.0, 0.0, 1.0), 0.0)
+    except BaseException:
+        client.disconnect()
+        raise
     return Scene(client=client, world=world, snake=snake, renderer=renderer)

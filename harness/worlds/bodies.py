@@ -11,8 +11,8 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
-from harness.sim.quiet import pybullet
-from harness.sim.quiet import bullet_client
+from harness.core.bullet import pybullet
+from harness.core.bullet import bullet_client
 from harness.worlds.tiles import spatial_tiles
 
 GROUND_COLOR = (0.62, 0.60, 0.52, 1.0)

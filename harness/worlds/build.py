@@ -1,36 +1,35 @@
 """World builders: config + seed -> `WorldRecipe` (cached) -> bodies in the caller's client.
 
+What differs between world kinds lives in their modules (`harness.worlds.kinds`, through the
+interface of `harness.worlds.kind`); this module is the same for every kind.
+
 `world_recipe` is the expensive, deterministic part (rock generation and settling in a private
 client); `build_world` only adds bodies to the trial client the caller owns, which already has
 its gravity and time step: the ground (top surface at z = 0, with a visual box so renderers draw
-it), then the rocks or pegs.
+it), then the kind's obstacles.
 """
 
 from __future__ import annotations
 
-import hashlib
 import logging
-import os
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Union
+from typing import Optional
 
-import numpy as np
-from harness.sim.quiet import bullet_client
+from harness.core.bullet import bullet_client
 
-from harness.config.schema import FlatWorld, PegArrayWorld, RockPileWorld
+from harness.config.schema import WorldConfig
+from harness.core.paths import default_cache_dir  # noqa: F401 (part of this module's interface)
 from harness.worlds import cache
-from harness.worlds.bodies import add_ground, add_pegs, add_rock, add_static_rock_tiles
-from harness.worlds.files import write_obj
-from harness.worlds.pegs import sample_peg_positions
-from harness.worlds.pile import drop_poses, generate_rocks, settle_pile
-from harness.worlds.recipe import RECIPE_FORMAT_VERSION, WorldRecipe, empty_pegs, empty_rocks
+from harness.worlds.bodies import add_ground
+from harness.worlds.kind import kind_of
+from harness.worlds.recipe import RECIPE_FORMAT_VERSION, WorldRecipe
 
 logger = logging.getLogger(__name__)
 
-WorldCfg = Union[FlatWorld, PegArrayWorld, RockPileWorld]
+WorldCfg = WorldConfig
 
 GROUND_VISUAL_MARGIN_M = 2.0
 """The ground's visual box reaches this far beyond world.extent_m [m]."""
@@ -54,17 +53,6 @@ class World:
     _visual_tmp: Optional[tempfile.TemporaryDirectory] = field(default=None, repr=False, compare=False)
 
 
-def default_cache_dir() -> Path:
-    """$HARNESS_CACHE_DIR, else $XDG_CACHE_HOME/harness, else ~/.cache/harness (not created)."""
-    explicit = os.environ.get("HARNESS_CACHE_DIR")
-    if explicit:
-        return Path(explicit).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    if xdg:
-        return Path(xdg).expanduser() / "harness"
-    return Path.home() / ".cache" / "harness"
-
-
 def world_recipe(cfg: WorldCfg, seed: int, cache_dir: Optional[Path]) -> tuple[WorldRecipe, dict]:
     """The recipe of (cfg, seed), from `cache_dir` when a valid entry exists, else built (and
     stored when cache_dir is not None). `seed` is the world's effective seed; `cfg.seed` is not
@@ -86,71 +74,26 @@ def world_recipe(cfg: WorldCfg, seed: int, cache_dir: Optional[Path]) -> tuple[W
 
 def build_world(client: bullet_client.BulletClient, cfg: WorldCfg, seed: int, cache_dir: Optional[Path]) -> World:
     """Add the world of (cfg, seed) to `client` (a BulletClient the caller owns, gravity and time
-    step already set): ground, then obstacles. Rock visuals are OBJ files in the world's cache
-    entry (a temporary folder when cache_dir is None)."""
+    step already set): ground, then the kind's obstacles. Mesh visuals are files in the world's
+    cache entry (a temporary folder when cache_dir is None)."""
     start = time.perf_counter()
+    kind = kind_of(cfg)
     recipe, info = world_recipe(cfg, seed, cache_dir)
     visual_tmp = None
     visual_dir = None
     ground_id = add_ground(client, recipe.ground_friction, cfg.extent_m + GROUND_VISUAL_MARGIN_M)
-    if recipe.kind == "rock_pile":
+    if kind.needs_visual_files:
         if cache_dir is None:
             visual_tmp = tempfile.TemporaryDirectory(prefix="harness-world-")
             visual_dir = Path(visual_tmp.name)
         else:
             visual_dir = cache.entry_dir(Path(cache_dir), recipe.key)
-        obstacle_ids = _add_rocks(client, recipe, visual_dir)
-    elif recipe.kind == "peg_array":
-        obstacle_ids = add_pegs(
-            client, recipe.peg_positions, recipe.peg_diameter_m, recipe.peg_height_m, recipe.obstacle_friction
-        )
-    else:
-        obstacle_ids = []
+    obstacle_ids = kind.add_obstacles(client, recipe, visual_dir)
     info["build_wall_s"] = time.perf_counter() - start
     logger.info(
-        "world %s seed %d: %d obstacles, cache %s, %.3f s",
-        recipe.kind,
-        seed,
-        len(obstacle_ids),
-        info["cache"],
-        info["build_wall_s"],
+        "world %s seed %d: %s, cache %s, %.3f s", recipe.kind, seed, kind.describe(recipe), info["cache"], info["build_wall_s"]
     )
     return World(cfg, seed, recipe, ground_id, obstacle_ids, info, visual_dir, visual_tmp)
-
-
-def rock_obj_path(folder: Path, recipe: WorldRecipe, index: int) -> Path:
-    """Distinct OBJ path per rock geometry: PyBullet caches visual meshes by file path."""
-    sha = hashlib.sha256(recipe.rock_vertices[index].tobytes())
-    sha.update(recipe.rock_faces[index].tobytes())
-    return folder / f"rock_{index:03d}_{sha.hexdigest()[:12]}.obj"
-
-
-def _add_rocks(client: bullet_client.BulletClient, recipe: WorldRecipe, visual_dir: Path) -> list[int]:
-    """Frozen rocks as static tiles (`add_static_rock_tiles`), loose ones one body each."""
-    visual_dir.mkdir(parents=True, exist_ok=True)
-    objs = []
-    for i in range(recipe.n_rocks):
-        objs.append(rock_obj_path(visual_dir, recipe, i))
-        write_obj(objs[-1], recipe.rock_vertices[i], recipe.rock_faces[i])
-    if recipe.rock_static:
-        return add_static_rock_tiles(
-            client, objs, recipe.rock_positions, recipe.rock_orientations, recipe.obstacle_friction, recipe.rock_colors
-        )
-    return [
-        add_rock(
-            client,
-            recipe.rock_vertices[i],
-            recipe.rock_masses[i],
-            recipe.rock_inertia[i],
-            recipe.rock_positions[i],
-            recipe.rock_orientations[i],
-            recipe.obstacle_friction,
-            static=False,
-            visual_obj=objs[i],
-            color=recipe.rock_colors[i],
-        )
-        for i in range(recipe.n_rocks)
-    ]
 
 
 def _fresh_recipe(cfg: WorldCfg, seed: int, key: str) -> tuple[WorldRecipe, float]:
@@ -161,56 +104,16 @@ def _fresh_recipe(cfg: WorldCfg, seed: int, key: str) -> tuple[WorldRecipe, floa
         "key": key,
         "ground_friction": cfg.ground_friction,
     }
-    if isinstance(cfg, RockPileWorld):
-        return _rock_pile_recipe(cfg, seed, base)
-    if isinstance(cfg, PegArrayWorld):
-        positions = sample_peg_positions(cfg, np.random.default_rng(seed))
-        pegs = {"peg_positions": positions, "peg_diameter_m": cfg.diameter_m, "peg_height_m": cfg.height_m}
-        recipe = WorldRecipe(
-            kind="peg_array", obstacle_friction=cfg.friction, settle_sim_s=0.0, **base, **empty_rocks(), **pegs
-        )
-        return recipe, 0.0
-    if isinstance(cfg, FlatWorld):
-        recipe = WorldRecipe(
-            kind="flat", obstacle_friction=0.0, settle_sim_s=0.0, **base, **empty_rocks(), **empty_pegs()
-        )
-        return recipe, 0.0
-    raise TypeError(f"unknown world config {type(cfg).__name__}")
-
-
-def _rock_pile_recipe(cfg: RockPileWorld, seed: int, base: dict) -> tuple[WorldRecipe, float]:
-    rng = np.random.default_rng(seed)
-    rocks = generate_rocks(cfg, rng)
-    positions, orientations = drop_poses(cfg, rocks.bounding_radii, rng)
-    pile = settle_pile(cfg, rocks, positions, orientations, seed)
-    kept = np.flatnonzero(pile.keep)
-    recipe = WorldRecipe(
-        kind="rock_pile",
-        obstacle_friction=cfg.friction,
-        rock_vertices=[rocks.vertices[i] for i in kept],
-        rock_faces=[rocks.faces[i] for i in kept],
-        rock_positions=pile.positions[kept],
-        rock_orientations=pile.orientations[kept],
-        rock_masses=rocks.masses[kept],
-        rock_inertia=rocks.inertia[kept],
-        rock_colors=rocks.colors[kept],
-        rock_source_index=kept.astype(np.int64),
-        rock_static=cfg.freeze,
-        settle_sim_s=pile.settle_sim_s,
-        **base,
-        **empty_pegs(),
-    )
-    return recipe, pile.settle_wall_s
+    return kind_of(cfg).recipe(cfg, seed, base)
 
 
 def _info(cache_state: str, cfg: WorldCfg, recipe: WorldRecipe, settle_wall_s: float, start: float) -> dict:
-    dropped = cfg.rocks - recipe.n_rocks if isinstance(cfg, RockPileWorld) else 0
     return {
         "cache": cache_state,
         "key": recipe.key,
         "rocks": recipe.n_rocks,
         "pegs": recipe.n_pegs,
-        "dropped_rocks": dropped,
+        "dropped_rocks": kind_of(cfg).dropped(cfg, recipe),
         "settle_sim_s": recipe.settle_sim_s,
         "settle_wall_s": settle_wall_s,
         "recipe_wall_s": time.perf_counter() - start,

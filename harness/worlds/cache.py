@@ -24,7 +24,7 @@ import os
 from pathlib import Path
 from typing import Any, Iterator, Optional
 
-from harness.worlds.files import atomic_write_bytes
+from harness.core.atomic import atomic_write_bytes
 from harness.worlds.recipe import RECIPE_FORMAT_VERSION, WorldRecipe
 
 try:

@@ -1,27 +1,12 @@
-"""Atomic file writes and the OBJ files of rock visuals."""
+"""The OBJ files of rock visuals."""
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write `data` to a unique temporary file in path's folder, fsync, then os.replace it onto
-    `path`: readers see the old file or the whole new one, never a partial file."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+from harness.core.atomic import atomic_write_bytes
 
 
 def obj_text(vertices: np.ndarray, faces: np.ndarray) -> str:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from harness.config.schema import PegArrayWorld
-from harness.errors import WorldBuildError
+from harness.core.errors import WorldBuildError
 
 
 def peg_count(cfg: PegArrayWorld) -> int:
@@ -23,6 +23,19 @@ def packing_bound(cfg: PegArrayWorld) -> int:
     return int(2.0 * (cfg.region_m[0] + s) * (cfg.region_m[1] + s) / (math.sqrt(3.0) * s * s))
 
 
+def check_packing(cfg: PegArrayWorld) -> int:
+    """The pegs requested; raises WorldBuildError when more than `packing_bound` are asked for
+    (they could never fit, whatever the draws)."""
+    wanted = peg_count(cfg)
+    bound = packing_bound(cfg)
+    if wanted > bound:
+        raise WorldBuildError(
+            f"world.density_per_m2: {wanted} pegs requested but only {bound} fit with "
+            f"min_spacing_m={cfg.min_spacing_m} in region_m={list(cfg.region_m)} even packed hexagonally"
+        )
+    return wanted
+
+
 def sample_peg_positions(cfg: PegArrayWorld, rng: np.random.Generator) -> np.ndarray:
     """(n, 2) peg centres [m], uniform in the region_m rectangle centred on the origin, no two
     closer than min_spacing_m.
@@ -33,13 +46,7 @@ def sample_peg_positions(cfg: PegArrayWorld, rng: np.random.Generator) -> np.nda
     WorldBuildError, before drawing anything when the count exceeds `packing_bound`, and when it
     is not reached within the budget.
     """
-    wanted = peg_count(cfg)
-    bound = packing_bound(cfg)
-    if wanted > bound:
-        raise WorldBuildError(
-            f"world.density_per_m2: {wanted} pegs requested but only {bound} fit with "
-            f"min_spacing_m={cfg.min_spacing_m} in region_m={list(cfg.region_m)} even packed hexagonally"
-        )
+    wanted = check_packing(cfg)
     half = np.array(cfg.region_m, dtype=np.float64) / 2.0
     accepted = np.zeros((wanted, 2))
     n_accepted = 0

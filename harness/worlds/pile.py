@@ -21,11 +21,11 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from harness.sim.quiet import pybullet
-from harness.sim.quiet import bullet_client, c_stdout_silenced
+from harness.core.bullet import pybullet
+from harness.core.bullet import bullet_client, c_stdout_silenced
 
 from harness.config.schema import RockPileWorld
-from harness.errors import WorldBuildError
+from harness.core.errors import WorldBuildError
 from harness.worlds.bodies import add_ground, add_rock
 from harness.worlds.rocks import make_rock, principal_frame, random_quaternion
 

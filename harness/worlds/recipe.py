@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import io
 import zipfile
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -36,8 +36,8 @@ _SCALAR_TYPES = {"kind": str, "key": str, "rock_static": bool, "seed": int, "for
 
 @dataclass(eq=False)
 class WorldRecipe:
-    """Geometry and poses of one world. Rock arrays are empty for flat and peg worlds, peg arrays
-    are empty for flat and rock worlds. Frames: world z up, ground top surface at z = 0."""
+    """Geometry and poses of one world. A kind fills the fields of its obstacles; the others keep
+    their empty defaults. Frames: world z up, ground top surface at z = 0."""
 
     format_version: int
     kind: str
@@ -50,31 +50,31 @@ class WorldRecipe:
     """Lateral friction coefficient of the ground [-]."""
     obstacle_friction: float
     """Lateral friction coefficient of the rocks or pegs [-] (0 for flat)."""
-    rock_vertices: list[np.ndarray]
-    """Per rock (n_v, 3) float64 hull vertices in the rock's body frame (origin at the centre of
-    mass, axes on the principal axes of inertia) [m]."""
-    rock_faces: list[np.ndarray]
-    """Per rock (n_f, 3) int64 vertex indices, counter-clockwise seen from outside."""
-    rock_positions: np.ndarray
-    """(n_rocks, 3) settled centre-of-mass positions [m]."""
-    rock_orientations: np.ndarray
-    """(n_rocks, 4) settled orientations, quaternion [x, y, z, w]."""
-    rock_masses: np.ndarray
-    """(n_rocks,) [kg]."""
-    rock_inertia: np.ndarray
-    """(n_rocks, 3) principal moments of inertia, diagonal in the body frame [kg m^2]."""
-    rock_colors: np.ndarray
-    """(n_rocks, 4) RGBA in [0, 1]."""
-    rock_source_index: np.ndarray
-    """(n_rocks,) int64 index of each kept rock in generation order (gaps = dropped rocks)."""
-    rock_static: bool
-    """True: rocks are built static (mass 0); False: loose, with their masses."""
-    peg_positions: np.ndarray
-    """(n_pegs, 2) peg axis positions [x, y] [m]."""
-    peg_diameter_m: float
-    peg_height_m: float
     settle_sim_s: float
     """Simulated time the rock pile took to settle [s] (0 when nothing settles)."""
+    rock_vertices: list[np.ndarray] = field(default_factory=list)
+    """Per rock (n_v, 3) float64 hull vertices in the rock's body frame (origin at the centre of
+    mass, axes on the principal axes of inertia) [m]."""
+    rock_faces: list[np.ndarray] = field(default_factory=list)
+    """Per rock (n_f, 3) int64 vertex indices, counter-clockwise seen from outside."""
+    rock_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """(n_rocks, 3) settled centre-of-mass positions [m]."""
+    rock_orientations: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    """(n_rocks, 4) settled orientations, quaternion [x, y, z, w]."""
+    rock_masses: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """(n_rocks,) [kg]."""
+    rock_inertia: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """(n_rocks, 3) principal moments of inertia, diagonal in the body frame [kg m^2]."""
+    rock_colors: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    """(n_rocks, 4) RGBA in [0, 1]."""
+    rock_source_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """(n_rocks,) int64 index of each kept rock in generation order (gaps = dropped rocks)."""
+    rock_static: bool = True
+    """True: rocks are built static (mass 0); False: loose, with their masses."""
+    peg_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    """(n_pegs, 2) peg axis positions [x, y] [m]."""
+    peg_diameter_m: float = 0.0
+    peg_height_m: float = 0.0
 
     @property
     def n_rocks(self) -> int:
@@ -164,23 +164,3 @@ def _split(flat: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
         raise ValueError(f"ragged array: counts sum to {int(counts.sum())} but {len(flat)} rows stored")
     bounds = np.cumsum(counts)[:-1]
     return [np.array(part) for part in np.split(flat, bounds)] if len(counts) else []
-
-
-def empty_rocks() -> dict:
-    """Rock fields of a world without rocks."""
-    return {
-        "rock_vertices": [],
-        "rock_faces": [],
-        "rock_positions": np.zeros((0, 3)),
-        "rock_orientations": np.zeros((0, 4)),
-        "rock_masses": np.zeros(0),
-        "rock_inertia": np.zeros((0, 3)),
-        "rock_colors": np.zeros((0, 4)),
-        "rock_source_index": np.zeros(0, dtype=np.int64),
-        "rock_static": True,
-    }
-
-
-def empty_pegs() -> dict:
-    """Peg fields of a world without pegs."""
-    return {"peg_positions": np.zeros((0, 2)), "peg_diameter_m": 0.0, "peg_height_m": 0.0}

@@ -1,4 +1,4 @@
-"""Random convex rocks (NOTES section 5), simulator-free.
+"""Random convex rocks (docs/MODEL.md, "Rocks and the pile"), simulator-free.
 
 A rock is a trimesh icosphere whose vertices are displaced along their normals, squashed once or
 twice along randomly rotated axes, then replaced by its convex hull and recentred on its centre of
@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from harness.errors import WorldBuildError
+from harness.core.errors import WorldBuildError
 
 if TYPE_CHECKING:
     import trimesh

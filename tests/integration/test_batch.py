@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 import yaml
 
-from harness.batch.runner import plan_trials, run_batch
-from harness.cli import main
+from harness.experiment.batch import plan_trials, run_batch
+from harness.commands.cli import main
 from harness.config.load import load_experiment
-from harness.outputs.tables import TRIAL_COLUMNS
+from harness.experiment.tables import TRIAL_COLUMNS
 
 pytestmark = pytest.mark.sim
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,11 +39,6 @@ SMALL = [
 
 def small_config(tmp_path: Path, extra=()):
     return load_experiment(ROOT / "configs" / "rock_pile.yaml", SMALL + list(extra))
-
-
-@pytest.fixture(scope="module")
-def cache_dir(tmp_path_factory):
-    return tmp_path_factory.mktemp("cache")
 
 
 @pytest.fixture(scope="module")
@@ -132,16 +127,16 @@ def test_resume_skips_finished_trials(first_batch, cache_dir):
 
 def test_failed_trials_are_recorded_and_the_batch_goes_on(tmp_path, cache_dir, monkeypatch):
     cfg = small_config(tmp_path, ["trial.max_link_speed_m_s=0.001", "trial.launch_window_s=0.05"])
-    import harness.sim.trial as trial_module
+    import harness.experiment.batch as batch_module
 
-    original = trial_module.run_trial
+    original = batch_module.run_trial
 
     def explode_one(cfg, controller, pose, seeds, *args, **kwargs):
         if controller == "DS" and seeds.repeat_key[2] == 1:
             raise RuntimeError("injected")
         return original(cfg, controller, pose, seeds, *args, **kwargs)
 
-    monkeypatch.setattr(trial_module, "run_trial", explode_one)
+    monkeypatch.setattr(batch_module, "run_trial", explode_one)
     out = tmp_path / "failing"
     code = run_batch(cfg, out, workers=1, video=False, cache_dir=cache_dir, plots=False)
     assert code == 1

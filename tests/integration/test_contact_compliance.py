@@ -21,7 +21,7 @@ from harness.control.build import controller_params
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
 from harness.robot.urdf import write_snake_urdf
-from harness.sim.physics import new_client
+from harness.core.bullet import new_client
 
 pytestmark = pytest.mark.sim
 DT = 1.0 / 60.0

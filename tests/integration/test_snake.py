@@ -8,21 +8,20 @@ recorded as test properties (`record_property`, shown in a JUnit report).
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 import pybullet
 import pytest
 
-from harness.batch.seeds import trial_seeds
-from harness.config.load import load_experiment
+from harness.core.seeds import trial_seeds
 from harness.config.schema import ExperimentConfig, SensorConfig, SkinConfig, SnakeConfig
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
 from harness.robot.urdf import write_snake_urdf
-from harness.sim.physics import new_client
-from harness.sim.trial import JOINT_SPEED_FAILURE, LAUNCH_HARD_FACTOR, check_stability, run_trial
+from harness.core.bullet import new_client
+from harness.sim.metrics import JOINT_SPEED_FAILURE, LAUNCH_HARD_FACTOR, check_stability
+from harness.sim.trial import run_trial
 from harness.worlds.bodies import add_ground
 
 pytestmark = pytest.mark.sim
@@ -37,23 +36,6 @@ LATERAL_JOINT, DORSAL_JOINT = 6, 7
 
 
 # --------------------------------------------------------------------------------- helpers ---
-@pytest.fixture
-def clients():
-    """Factory of fresh 240 Hz clients, all disconnected at teardown."""
-    made = []
-
-    def make(gravity: bool = True):
-        client = new_client(PHYSICS_HZ)
-        if not gravity:
-            client.setGravity(0.0, 0.0, 0.0)
-        made.append(client)
-        return client
-
-    yield make
-    for client in made:
-        client.disconnect()
-
-
 def spawn(client, cfg: SnakeConfig, tmp_path: Path, position=(0.0, 0.0, 0.1), heading: float = 0.0) -> Snake:
     return Snake.spawn(client, cfg, write_snake_urdf(cfg, tmp_path / "urdf"), position, heading)
 
@@ -385,30 +367,13 @@ def test_flat_ground_progress_does_not_depend_on_heading(flat_anisotropic, tmp_p
 
 
 # ---------------------------------------------------------------------- rock pile trials ---
-@pytest.fixture(scope="module")
-def pile_setup(tmp_path_factory):
-    """The default rock pile experiment on a 3.5 m cut of its pile at the same rock density
-    (350 rocks; the full 3150-rock pile takes minutes to settle), a cache dir
-    (HARNESS_CACHE_DIR if set, else a temporary one: the cut then settles once here, ~10 s) and
-    the calibrated friction offsets."""
-    from harness.sim.calibration import friction_offsets
-
-    full = load_experiment(ROOT / "configs" / "rock_pile.yaml")
-    rocks = round(full.world.rocks * 3.5**2 / (full.world.region_m[0] * full.world.region_m[1]))
-    cfg = load_experiment(ROOT / "configs" / "rock_pile.yaml", [f"world.rocks={rocks}", "world.region_m=[3.5, 3.5]"])
-    explicit = os.environ.get("HARNESS_CACHE_DIR")
-    cache_dir = Path(explicit).expanduser() if explicit else tmp_path_factory.mktemp("harness_cache")
-    offsets = friction_offsets(cfg, cache_dir)
-    return cfg, cache_dir, (offsets["lateral"], offsets["dorsal"])
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("pose", [0, 1])
 def test_two_minute_rock_pile_trial_is_stable(pile_setup, record_property, pose):
     cfg, cache_dir, offsets = pile_setup
     assert cfg.world.type == "rock_pile" and cfg.trial.duration_s == 120.0
     result = run_trial(cfg, "DS", pose, trial_seeds(cfg.seed, cfg.world.seed, pose, 0), offsets, cache_dir)
-    ts = result.timeseries
+    ts = result.timeseries.to_arrays()
     report(record_property, f"pile_DS_pose{pose}_displacement_bl", round(result.metrics["displacement_bl"], 4))
     report(record_property, f"pile_DS_pose{pose}_max_link_speed", round(float(ts["max_link_speed"].max()), 3))
     report(record_property, f"pile_DS_pose{pose}_wall_s", round(result.metrics["wall_s"], 1))

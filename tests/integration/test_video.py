@@ -14,12 +14,14 @@ import pytest
 
 from harness.config.load import dump_resolved
 from harness.config.schema import CameraConfig, ExperimentConfig, FlatWorld, PegArrayWorld, SnakeConfig, VideoConfig
-from harness.errors import HarnessError
-from harness.outputs.render import FrameRenderer, FollowCamera, prepare_renderer, smooth_targets
-from harness.outputs.video import RECORDS_FILE, VideoRecorder, expected_frames, load_frame_records, render_trial
+from harness.core.errors import HarnessError
+from harness.commands.rerender import render_trial
+from harness.core.bullet import prepare_renderer
+from harness.experiment.render import FrameRenderer, FollowCamera, smooth_targets
+from harness.experiment.video import RECORDS_FILE, VideoRecorder, expected_frames, load_frame_records
 from harness.robot.snake import Snake
 from harness.robot.urdf import write_snake_urdf
-from harness.sim.physics import new_client
+from harness.core.bullet import new_client
 
 pytestmark = pytest.mark.sim
 
@@ -229,7 +231,7 @@ def test_renderer_failure_is_reported_not_raised(
     monkeypatch.setattr(client, "getCameraImage", flaky)
     trial_dir = tmp_path / "trial"
     rec = VideoRecorder(client, VideoConfig(), trial_dir, renderer, "DS")
-    with caplog.at_level(logging.WARNING, logger="harness.outputs.video"):
+    with caplog.at_level(logging.WARNING, logger="harness.experiment.video"):
         _run(client, snake, rec)
         result = rec.close()
     assert result["status"] == "failed"
@@ -257,7 +259,7 @@ def test_encoder_that_cannot_open_is_reported(scene, tmp_path: Path) -> None:
 
 def test_egl_after_bodies_falls_back_with_one_warning(scene, caplog: pytest.LogCaptureFixture) -> None:
     client = scene[0]
-    with caplog.at_level(logging.WARNING, logger="harness.outputs.render"):
+    with caplog.at_level(logging.WARNING, logger="harness.experiment.render"):
         assert prepare_renderer(client, VideoConfig(renderer="egl")) == "tiny"
     warnings = [r for r in caplog.records if r.levelno == logging.WARNING]
     assert len(warnings) == 1 and "already has" in warnings[0].getMessage()

@@ -21,7 +21,7 @@ from pydantic import TypeAdapter
 
 from harness.config.load import load_world_file
 from harness.config.schema import FlatWorld, PegArrayWorld, RockPileWorld, StartRegion, WorldConfig
-from harness.errors import WorldBuildError
+from harness.core.errors import WorldBuildError
 from harness.worlds import World, WorldRecipe, build_world, default_cache_dir, world_recipe
 from harness.worlds.bodies import add_rock
 from harness.worlds.cache import INDEX_NAME, entry_dir, world_key
@@ -38,15 +38,6 @@ SMALL_PILE = dict(rocks=16, region_m=[0.8, 0.8], layers=2.0)
 
 def small_pile(**overrides) -> RockPileWorld:
     return RockPileWorld(**{**SMALL_PILE, **overrides})
-
-
-@pytest.fixture
-def client():
-    sim = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
-    sim.setGravity(0, 0, -9.81)
-    sim.setTimeStep(1.0 / 240.0)
-    yield sim
-    sim.disconnect()
 
 
 @pytest.fixture(scope="module")
@@ -121,17 +112,17 @@ def _ray_grid(sim, half: float, n: int = 60) -> np.ndarray:
     return np.array([[h[0], *h[3]] for h in hits])
 
 
-def test_frozen_rocks_are_static_tiles_with_the_recipe_geometry(client, pile_recipe):
-    world = build_world(client, small_pile(), seed=11, cache_dir=None)
+def test_frozen_rocks_are_static_tiles_with_the_recipe_geometry(bare_client, pile_recipe):
+    world = build_world(bare_client, small_pile(), seed=11, cache_dir=None)
     assert world.recipe == pile_recipe
     assert 1 <= len(world.obstacle_ids) < pile_recipe.n_rocks
-    assert all(client.getDynamicsInfo(i, -1)[0] == 0.0 for i in world.obstacle_ids)
-    before = _poses(client, world.obstacle_ids)
-    _step(client, 1.0)
-    after = _poses(client, world.obstacle_ids)
+    assert all(bare_client.getDynamicsInfo(i, -1)[0] == 0.0 for i in world.obstacle_ids)
+    before = _poses(bare_client, world.obstacle_ids)
+    _step(bare_client, 1.0)
+    after = _poses(bare_client, world.obstacle_ids)
     assert np.array_equal(before[0], after[0]) and np.array_equal(before[1], after[1])
     # The tiles' hulls (read from the OBJ files) are the hulls built from the recipe's vertices.
-    tiled = _ray_grid(client, 0.6)
+    tiled = _ray_grid(bare_client, 0.6)
     reference = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
     try:
         reference_ids = _individual_rocks(reference, pile_recipe)
@@ -147,37 +138,37 @@ def test_frozen_rocks_are_static_tiles_with_the_recipe_geometry(client, pile_rec
     assert np.allclose(tiled[on_rock, 1:3], single[on_rock, 1:3], rtol=0, atol=1e-12)  # vertical rays
 
 
-def test_loose_rocks_stay_put(client):
+def test_loose_rocks_stay_put(bare_client):
     cfg = small_pile(freeze=False)
-    world = build_world(client, cfg, seed=11, cache_dir=None)
-    masses = np.array([client.getDynamicsInfo(i, -1)[0] for i in world.obstacle_ids])
+    world = build_world(bare_client, cfg, seed=11, cache_dir=None)
+    masses = np.array([bare_client.getDynamicsInfo(i, -1)[0] for i in world.obstacle_ids])
     assert np.allclose(masses, world.recipe.rock_masses)
-    inertia = np.array([client.getDynamicsInfo(i, -1)[2] for i in world.obstacle_ids])
+    inertia = np.array([bare_client.getDynamicsInfo(i, -1)[2] for i in world.obstacle_ids])
     assert np.allclose(inertia, world.recipe.rock_inertia)
-    start, _ = _poses(client, world.obstacle_ids)
-    _step(client, 1.0)
-    end, _ = _poses(client, world.obstacle_ids)
+    start, _ = _poses(bare_client, world.obstacle_ids)
+    _step(bare_client, 1.0)
+    end, _ = _poses(bare_client, world.obstacle_ids)
     assert np.max(np.linalg.norm(end - start, axis=1)) < LOOSE_CREEP_TOL_M
-    speeds = [np.linalg.norm(client.getBaseVelocity(i)[0]) for i in world.obstacle_ids]
+    speeds = [np.linalg.norm(bare_client.getBaseVelocity(i)[0]) for i in world.obstacle_ids]
     assert max(speeds) < cfg.settle_speed_m_s
 
 
-def test_rocks_do_not_interpenetrate(client, pile_recipe):
-    rocks = _individual_rocks(client, pile_recipe)
-    ground = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
+def test_rocks_do_not_interpenetrate(bare_client, pile_recipe):
+    rocks = _individual_rocks(bare_client, pile_recipe)
+    ground = bare_client.createMultiBody(0, bare_client.createCollisionShape(pybullet.GEOM_PLANE))
     pair_gaps = [
-        point[8] for a, b in itertools.combinations(rocks, 2) for point in client.getClosestPoints(a, b, distance=0.01)
+        point[8] for a, b in itertools.combinations(rocks, 2) for point in bare_client.getClosestPoints(a, b, distance=0.01)
     ]
-    ground_gaps = [point[8] for a in rocks for point in client.getClosestPoints(a, ground, 0.01)]
+    ground_gaps = [point[8] for a in rocks for point in bare_client.getClosestPoints(a, ground, 0.01)]
     assert pair_gaps, "a settled pile has rocks touching each other"
     assert min(pair_gaps) >= -PENETRATION_TOL_M
     assert min(ground_gaps) >= -PENETRATION_TOL_M
 
 
-def test_rock_visuals_are_distinct_obj_files_and_ground_has_a_visual(client, tmp_path):
-    world = build_world(client, small_pile(), seed=11, cache_dir=tmp_path)
-    assert client.getVisualShapeData(world.ground_id), "the EGL renderer needs a ground visual"
-    files = [Path(shape[4].decode()) for body in world.obstacle_ids for shape in client.getVisualShapeData(body)]
+def test_rock_visuals_are_distinct_obj_files_and_ground_has_a_visual(bare_client, tmp_path):
+    world = build_world(bare_client, small_pile(), seed=11, cache_dir=tmp_path)
+    assert bare_client.getVisualShapeData(world.ground_id), "the EGL renderer needs a ground visual"
+    files = [Path(shape[4].decode()) for body in world.obstacle_ids for shape in bare_client.getVisualShapeData(body)]
     assert len(set(files)) == len(files) == world.recipe.n_rocks
     assert all(f.parent == entry_dir(tmp_path, world.recipe.key) and f.exists() for f in files)
 
@@ -194,9 +185,9 @@ def test_overcrowded_drop_region_names_the_field():
 
 
 # ------------------------------------------------------------------------------------ pegs ---
-def test_pegs_keep_their_spacing_and_stand_on_the_ground(client):
+def test_pegs_keep_their_spacing_and_stand_on_the_ground(bare_client):
     cfg = PegArrayWorld(region_m=[2.0, 2.0], density_per_m2=4.0, min_spacing_m=0.3)
-    world = build_world(client, cfg, seed=5, cache_dir=None)
+    world = build_world(bare_client, cfg, seed=5, cache_dir=None)
     positions = world.recipe.peg_positions
     assert len(positions) == 16
     gaps = [np.linalg.norm(a - b) for a, b in itertools.combinations(positions, 2)]
@@ -204,12 +195,12 @@ def test_pegs_keep_their_spacing_and_stand_on_the_ground(client):
     assert np.all(np.abs(positions) <= 1.0)
     # Every peg stands where the recipe says, in one of the tile bodies, with its full height,
     # and nothing stands half a spacing beside it (a compound silently drops shapes past 16).
-    down = client.rayTestBatch([[x, y, 1.0] for x, y in positions], [[x, y, 0.001] for x, y in positions])
+    down = bare_client.rayTestBatch([[x, y, 1.0] for x, y in positions], [[x, y, 0.001] for x, y in positions])
     assert all(hit[0] in world.obstacle_ids for hit in down)
     assert np.allclose([hit[3][2] for hit in down], cfg.height_m)
     beside = positions + [cfg.min_spacing_m / 2, 0.0]
     clear = [p for p in beside if np.min(np.linalg.norm(positions - p, axis=1)) > cfg.diameter_m]
-    misses = client.rayTestBatch([[x, y, 1.0] for x, y in clear], [[x, y, 0.001] for x, y in clear])
+    misses = bare_client.rayTestBatch([[x, y, 1.0] for x, y in clear], [[x, y, 0.001] for x, y in clear])
     assert clear and all(hit[0] not in world.obstacle_ids for hit in misses)
     again, _ = world_recipe(cfg, seed=5, cache_dir=None)
     other, _ = world_recipe(cfg, seed=6, cache_dir=None)
@@ -223,10 +214,10 @@ def test_impossible_peg_request_raises():
     assert "\n" not in str(err.value)
 
 
-def test_flat_world_is_just_the_ground(client):
-    world = build_world(client, FlatWorld(ground_friction=0.7), seed=0, cache_dir=None)
-    assert world.obstacle_ids == [] and client.getNumBodies() == 1
-    assert client.getDynamicsInfo(world.ground_id, -1)[1] == pytest.approx(0.7)
+def test_flat_world_is_just_the_ground(bare_client):
+    world = build_world(bare_client, FlatWorld(ground_friction=0.7), seed=0, cache_dir=None)
+    assert world.obstacle_ids == [] and bare_client.getNumBodies() == 1
+    assert bare_client.getDynamicsInfo(world.ground_id, -1)[1] == pytest.approx(0.7)
 
 
 # ----------------------------------------------------------------------------------- cache ---
@@ -328,21 +319,21 @@ def cut_to(cfg: WorldConfig, side_m: float) -> WorldConfig:
 
 
 @pytest.mark.parametrize("path", sorted(WORLDS_DIR.glob("*.yaml")), ids=lambda p: p.stem)
-def test_default_worlds_build(client, tmp_path, path):
+def test_default_worlds_build(bare_client, tmp_path, path):
     cfg = cut_to(TypeAdapter(WorldConfig).validate_python(load_world_file(path)), 3.5)
-    world = build_world(client, cfg, seed=0, cache_dir=tmp_path)
+    world = build_world(bare_client, cfg, seed=0, cache_dir=tmp_path)
     assert isinstance(world, World) and world.info["cache"] == "miss"
-    assert client.getNumBodies() == 1 + len(world.obstacle_ids)
+    assert bare_client.getNumBodies() == 1 + len(world.obstacle_ids)
     if cfg.type == "rock_pile":
         assert world.recipe.n_rocks + world.info["dropped_rocks"] == cfg.rocks
     assert yaml.safe_load(path.read_text())["type"] == world.recipe.kind
 
 
-def test_a_large_peg_array_is_built_whole_in_tiles(client):
+def test_a_large_peg_array_is_built_whole_in_tiles(bare_client):
     cfg = PegArrayWorld(region_m=[6.0, 6.0], density_per_m2=16.0, min_spacing_m=0.12, max_attempts=100000)
-    world = build_world(client, cfg, seed=2, cache_dir=None)
+    world = build_world(bare_client, cfg, seed=2, cache_dir=None)
     positions = world.recipe.peg_positions
     assert len(positions) == 576 and len(world.obstacle_ids) < len(positions) / 4
-    down = client.rayTestBatch([[x, y, 1.0] for x, y in positions], [[x, y, 0.001] for x, y in positions])
+    down = bare_client.rayTestBatch([[x, y, 1.0] for x, y in positions], [[x, y, 0.001] for x, y in positions])
     assert all(hit[0] in world.obstacle_ids for hit in down)
     assert world.info["pegs"] == 576

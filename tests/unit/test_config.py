@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness.cli import main
+from harness.commands.cli import main
 from harness.config.load import build_experiment, dump_resolved, load_experiment, parse_override
 from harness.config.schema import ExperimentConfig
-from harness.errors import ConfigError
+from harness.core.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[2]
 BAD = ROOT / "tests" / "fixtures" / "bad_configs"
@@ -38,7 +38,7 @@ EXPECTED = {
     "section_not_mapping.yaml": "trial: input should be a valid dictionary",
     "tab_indent.yaml": "line 3: invalid YAML",
     "top_level_list.yaml": "top level must be a mapping",
-    "unknown_controller.yaml": "controllers.1: must be one of 'NC', 'PDC', 'NDC' or 'DS' (got 'XYZ')",
+    "unknown_controller.yaml": "controllers.1: must be one of 'NC', 'NDC', 'PDC' or 'DS' (got 'XYZ')",
     "unknown_top_key.yaml": "controler: unknown key",
     "unknown_video_format.yaml": "video.format: must be one of",
     "unknown_world_type.yaml": "world.type: unknown world type 'lava_lake'",

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from harness.config.schema import PegArrayWorld
-from harness.errors import WorldBuildError
+from harness.core.errors import WorldBuildError
 from harness.worlds.pegs import packing_bound, sample_peg_positions
 from harness.worlds.tiles import MAX_SHAPES_PER_BODY, spatial_tiles
 

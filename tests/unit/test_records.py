@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from harness.outputs import records
+from harness.core import atomic as records
 
 
 def test_atomic_write_replaces_whole_files(tmp_path):

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from harness.outputs.render import (
+from harness.experiment.render import (
     EMPTY_SLOT_BGR,
     MODE_COLORS_BGR,
     OverlayLayout,
@@ -17,13 +17,13 @@ from harness.outputs.render import (
     smooth_targets,
     smoothing_gain,
 )
-from harness.outputs.video import (
+from harness.core.atomic import atomic_write_npz
+from harness.experiment.video import (
     BackgroundWriter,
     FrameSchedule,
     VideoError,
     expected_frames,
     open_frame_writer,
-    save_npz_atomic,
     video_path,
 )
 
@@ -197,10 +197,10 @@ def test_background_writer_reports_worker_errors(tmp_path: Path) -> None:
     assert writer.frames == 2
 
 
-def test_save_npz_atomic_leaves_no_temp_file(tmp_path: Path) -> None:
+def test_atomic_npz_leaves_no_temp_file(tmp_path: Path) -> None:
     target = tmp_path / "frames.npz"
-    save_npz_atomic(target, {"t": np.arange(3.0)})
-    save_npz_atomic(target, {"t": np.arange(4.0)})
+    atomic_write_npz(target, {"t": np.arange(3.0)}, compress=False)
+    atomic_write_npz(target, {"t": np.arange(4.0)}, compress=False)
     assert [p.name for p in tmp_path.iterdir()] == ["frames.npz"]
     with np.load(target) as data:
         assert data["t"].shape == (4,)

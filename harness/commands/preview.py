@@ -6,17 +6,16 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.batch.seeds import trial_seeds, world_seed
+import cv2
+
 from harness.config.schema import ExperimentConfig
-from harness.errors import HarnessError
+from harness.core.errors import HarnessError
+from harness.core.seeds import trial_seeds, world_seed
+from harness.sim.scene import build_scene, lay_snake, start_pose
 
 
 def preview(cfg: ExperimentConfig, out: Path, size: tuple[int, int], seed: int | None, cache_dir: Path | None, with_snake: bool) -> Path:
     """Render the world from an oblique overview camera with the CPU renderer; returns out."""
-    import cv2
-
-    from harness.sim.scene import build_scene, draw_pose, jitter_pose, lay_snake
-
     wseed = seed if seed is not None else world_seed(cfg.seed, cfg.world.seed)
     scene = build_scene(cfg, wseed, cache_dir)
     client = scene.client
@@ -24,10 +23,9 @@ def preview(cfg: ExperimentConfig, out: Path, size: tuple[int, int], seed: int |
         region = getattr(cfg.world, "region_m", None) or [2.0, 2.0]
         centre = list(cfg.world.start_region.center_m) + [0.0]
         if with_snake:
-            seeds = trial_seeds(cfg.seed, cfg.world.seed, 0, 0)
             q0 = np.zeros(cfg.snake.modules)  # laid straight, as in a trial
-            pose_rng, repeat_rng = seeds.pose_rng(), seeds.repeat_rng()
-            pose = lay_snake(cfg, client, scene.snake, jitter_pose(draw_pose(cfg, pose_rng), cfg, repeat_rng), q0, pose_rng)
+            start = start_pose(cfg, trial_seeds(cfg.seed, cfg.world.seed, 0, 0))
+            pose = lay_snake(cfg, client, scene.snake, start.jittered, q0, start.pose_rng)
             centre = [pose.x, pose.y, 0.0]
         else:
             client.removeBody(scene.snake.body_id)

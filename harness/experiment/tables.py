@@ -13,7 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.outputs.records import atomic_write_text, read_json
+from harness.core.atomic import atomic_write_text, read_json
+from harness.core.errors import HarnessError
+from harness.core.names import CONTROLLERS
+from harness.experiment.plan import plan_trials
+from harness.experiment.plots import velocity_plot
 
 TRIAL_COLUMNS = [
     "trial_id", "world", "world_seed", "controller", "pose", "repeat", "duration_s",
@@ -23,7 +27,7 @@ TRIAL_COLUMNS = [
     "friction_offset_lateral_rad", "friction_offset_dorsal_rad", "video_file", "video_frames", "video_status",
     "config_hash",
 ]  # fmt: skip
-CONTROLLER_ORDER = ["NC", "NDC", "PDC", "DS"]
+CONTROLLER_ORDER = list(CONTROLLERS)
 
 
 def row_from_record(record: dict) -> dict:
@@ -165,8 +169,6 @@ def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
     out_dir = Path(out_dir)
     trial_ids = None
     if cfg is not None:
-        from harness.batch.runner import plan_trials
-
         trial_ids = {s.trial_id for s in plan_trials(cfg, video=False)}
     records = collect_records(out_dir, trial_ids) if (out_dir / "trials").is_dir() else []
     csv_path = out_dir / "trials.csv"
@@ -175,8 +177,6 @@ def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
         rows.sort(key=lambda r: (r["pose"], r["repeat"], CONTROLLER_ORDER.index(r["controller"]) if r["controller"] in CONTROLLER_ORDER else 99))
         atomic_write_text(csv_path, trials_csv_text(rows))
     if not csv_path.exists():
-        from harness.errors import HarnessError
-
         raise HarnessError(f"{out_dir}: no trial records (trials/*/trial.json) and no trials.csv")
     rows = read_trials_csv(csv_path)
     summary = summarize(rows)
@@ -185,8 +185,6 @@ def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
     atomic_write_text(out_dir / "summary.csv", summary_csv_text(summary))
     atomic_write_text(out_dir / "summary.md", markdown)
     if plot:
-        from harness.outputs.plots import velocity_plot
-
         velocity_plot(rows, summary, out_dir / "fig5_velocity.png", title)
     failed = [(r["trial_id"], r["reason"]) for r in rows if r["status"] != "ok"]
     counts = {"in_table": len(rows), "ok": len(rows) - len(failed), "failed": len(failed)}

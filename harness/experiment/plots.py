@@ -9,9 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.outputs.records import atomic_write_bytes
+from harness.core.atomic import atomic_write_bytes
+from harness.core.names import MODE_NDC, MODE_PDC
+from harness.sim.timeseries import TrialSeries
 
-MODE_COLOURS = {1: "#2ca02c", 2: "#d62728"}  # PDC green, NDC red (NC unshaded)
+MODE_COLOURS = {MODE_PDC: "#2ca02c", MODE_NDC: "#d62728"}  # PDC green, NDC red (NC unshaded)
 
 
 def _pyplot():
@@ -65,14 +67,15 @@ def _shade_modes(ax, t: np.ndarray, mode: np.ndarray) -> None:
             ax.axvspan(t[start], t[min(stop, len(t) - 1)], color=colour, alpha=0.15, lw=0)
 
 
-def absition_plot(ts: dict, cfg, controller: str, path: Path, title: str = "") -> None:
+def absition_plot(ts: TrialSeries, cfg, controller: str, path: Path, title: str = "") -> None:
     """Paper Fig. 6: absition of each window (followed by id) in the dorsal and lateral plane."""
     plt = _pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
-    t = ts["t"]
+    t = ts.t
     for ax, plane in zip(axes, ("dorsal", "lateral")):
         plane_cfg = getattr(cfg.controller, plane)
-        ids, absition, mode = ts[f"{plane}_window_id"], ts[f"{plane}_absition"], ts[f"{plane}_mode"]
+        series_of = ts.plane(plane)
+        ids, absition, mode = series_of.window_id, series_of.absition, series_of.mode
         for wid in np.unique(ids[ids >= 0]):
             rows, cols = np.nonzero(ids == wid)
             series = np.full(len(t), np.nan)

@@ -2,8 +2,8 @@
 
 Pieces, each usable without the others:
 
-- `prepare_renderer` picks PyBullet's CPU TinyRenderer or the `eglRenderer` plugin. The plugin
-  draws only bodies created after it is loaded, so it must be prepared on a fresh client.
+- The renderer itself is chosen when the scene is built (`harness.core.bullet.prepare_renderer`:
+  the EGL plugin draws only bodies created after it is loaded).
 - `FollowCamera` low-pass filters the robot's geometric centre in simulated time and turns the
   filtered target (or a fixed overview point) into view and projection matrices.
 - `FrameRenderer` calls `getCameraImage` into a preallocated BGR buffer (OpenCV's channel order).
@@ -14,7 +14,6 @@ Image conventions: frames are (height, width, 3) uint8 BGR arrays, as OpenCV wri
 
 from __future__ import annotations
 
-import importlib.util
 import logging
 import math
 from dataclasses import dataclass
@@ -22,17 +21,13 @@ from typing import Any, Sequence
 
 import cv2
 import numpy as np
-from harness.sim.quiet import pybullet
+from harness.core.bullet import pybullet, renderer_flag
 
-from harness.config.schema import CameraConfig, VideoConfig
-from harness.control.compliance import MODE_NC, MODE_NDC, MODE_PDC
+from harness.config.schema import CameraConfig
+from harness.core.names import MODE_NC, MODE_NDC, MODE_PDC
 
 log = logging.getLogger(__name__)
 
-RENDERER_TINY = "tiny"
-RENDERER_EGL = "egl"
-EGL_PLUGIN_MODULE = "eglRenderer"
-EGL_PLUGIN_POSTFIX = "_eglRendererPlugin"
 
 NEAR_PLANE_M = 0.02
 """Near clipping plane of the projection [m]."""
@@ -49,41 +44,6 @@ EMPTY_SLOT_BGR = (80, 80, 80)
 """Outline of an empty window slot (mode code < 0: no window in that slot)."""
 PANEL_BGR = (30, 30, 30)
 TEXT_BGR = (255, 255, 255)
-
-
-def prepare_renderer(client: Any, cfg: VideoConfig) -> str:
-    """Choose the renderer for `client`: "tiny" (CPU TinyRenderer) or "egl" (the EGL plugin).
-
-    Call it right after the client is created and before any body exists: the EGL plugin only
-    draws bodies created after it loads. Any failure to use EGL logs one warning and falls
-    back to "tiny".
-    """
-    if cfg.renderer != RENDERER_EGL:
-        return RENDERER_TINY
-    try:
-        if client.getNumBodies() > 0:
-            raise RuntimeError(
-                f"the client already has {client.getNumBodies()} bodies, which the plugin would not draw"
-            )
-        spec = importlib.util.find_spec(EGL_PLUGIN_MODULE)
-        if spec is None or spec.origin is None:
-            raise RuntimeError(f"module {EGL_PLUGIN_MODULE!r} is not installed")
-        plugin = client.loadPlugin(spec.origin, EGL_PLUGIN_POSTFIX)
-        if plugin < 0:
-            raise RuntimeError(f"loadPlugin({spec.origin!r}) returned {plugin}")
-    except Exception as exc:  # noqa: BLE001 - any failure means: fall back to the CPU renderer
-        log.warning("EGL renderer unavailable (%s); using TinyRenderer", exc)
-        return RENDERER_TINY
-    return RENDERER_EGL
-
-
-def renderer_flag(renderer: str) -> int:
-    """PyBullet's `renderer=` argument for a renderer name from `prepare_renderer`."""
-    if renderer == RENDERER_EGL:
-        return pybullet.ER_BULLET_HARDWARE_OPENGL
-    if renderer == RENDERER_TINY:
-        return pybullet.ER_TINY_RENDERER
-    raise ValueError(f"unknown renderer {renderer!r} (expected {RENDERER_TINY!r} or {RENDERER_EGL!r})")
 
 
 def smoothing_gain(dt_s: float, time_constant_s: float) -> float:

@@ -10,7 +10,8 @@
   overlay values).
   Rendering and encoding errors never escape: the video is marked failed, rendering stops, and
   recording goes on. `close` writes the records to `frames.npz` (atomically) and finalises.
-- `render_trial`: re-renders a finished trial from its `frames.npz` without re-simulating.
+- `VideoObserver`: the recorder as the trial's observer (built by the caller, handed to the trial).
+  Re-rendering a finished trial is `harness.commands.rerender`.
 
 Records in `frames.npz` (n frames; S_lat, S_dor window slots; J joints; K obstacles):
     t (n,) [s], centroid (n, 3) [m], camera_target (n, 3) [m] (after smoothing),
@@ -27,9 +28,7 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
 import queue
-import tempfile
 import threading
 import time
 import weakref
@@ -38,15 +37,12 @@ from typing import Any, Protocol, Sequence
 
 import cv2
 import numpy as np
-from pydantic import ValidationError
 
-from harness.config.load import format_validation_error, load_experiment
-from harness.config.schema import CameraConfig, VideoConfig
-from harness.errors import HarnessError
-from harness.outputs.render import FollowCamera, FrameRenderer, draw_overlay, prepare_renderer, smooth_targets
+from harness.config.schema import VideoConfig
+from harness.core.atomic import atomic_write_npz
+from harness.core.errors import HarnessError
+from harness.experiment.render import FollowCamera, FrameRenderer, draw_overlay
 from harness.robot.snake import Snake
-from harness.robot.urdf import write_snake_urdf
-from harness.sim.physics import new_client
 
 log = logging.getLogger(__name__)
 
@@ -386,20 +382,6 @@ def _stack_padded(rows: list[np.ndarray]) -> np.ndarray:
     return out
 
 
-def save_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    """np.savez to a temporary file beside `path`, then os.replace onto it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 # ------------------------------------------------------------------------------- recorder ---
 class VideoRecorder:
     """Records a trial's video while it runs (see the module docstring).
@@ -550,7 +532,7 @@ class VideoRecorder:
         records: str | None = None
         if len(self._records) > 0:
             try:
-                save_npz_atomic(self.trial_dir / RECORDS_FILE, {**self._records.arrays(), **self._metadata()})
+                atomic_write_npz(self.trial_dir / RECORDS_FILE, {**self._records.arrays(), **self._metadata()}, compress=False)
                 records = RECORDS_FILE
             except Exception as exc:  # noqa: BLE001
                 self._records_error = self._records_error or f"{exc.__class__.__name__}: {exc}"
@@ -559,134 +541,34 @@ class VideoRecorder:
         return self._result
 
 
-# ------------------------------------------------------------------------------ re-render ---
+class VideoObserver:
+    """The trial's video as a `harness.sim.trial.TrialObserver`: a `VideoRecorder` made once the
+    trial's scene exists. cfg: the video settings; trial_dir: where the video and `frames.npz`
+    go; overview_target: (x, y, z) [m] the overview camera looks at."""
+
+    def __init__(self, cfg: VideoConfig, trial_dir: Path, overview_target: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        self.video = cfg
+        self.trial_dir = Path(trial_dir)
+        self.overview_target = overview_target
+        self._recorder: VideoRecorder | None = None
+
+    def start(self, scene: Any, controller: str) -> None:
+        self._recorder = VideoRecorder(scene.client, self.video, self.trial_dir, scene.renderer, controller, self.overview_target)
+
+    def due(self, t: float) -> bool:
+        return self._recorder is not None and self._recorder.due(t)
+
+    def capture(self, view: Any) -> None:
+        self._recorder.capture(
+            view.t, view.snake, view.centroid, view.displacement_m, view.lateral_modes, view.dorsal_modes,
+            view.obstacle_ids, view.moving_obstacles,
+        )  # fmt: skip
+
+    def close(self) -> dict | None:
+        return self._recorder.close() if self._recorder is not None else None
+
+
 def load_frame_records(path: Path) -> dict[str, np.ndarray]:
     """Arrays of a `frames.npz` (see the module docstring)."""
     with np.load(path, allow_pickle=False) as data:
         return {key: data[key] for key in data.files}
-
-
-def render_trial(
-    trial_dir: Path,
-    camera: CameraConfig | None = None,
-    size: tuple[int, int] | None = None,
-    out: Path | None = None,
-    fmt: str | None = None,
-) -> dict:
-    """Re-render a finished trial from its records, without re-simulating.
-
-    Reads `trial_dir/trial.json` (controller, world_seed), `trial_dir/frames.npz` and the
-    experiment's `config.resolved.yaml` two levels up; rebuilds the world and the snake in a new
-    client, poses them as recorded at every frame and draws the recorded overlay. camera:
-    default the experiment's video camera (then the recorded, smoothed targets are reused and the
-    content matches the original); size: (width, height) [px], default the config's; out: video
-    path, default `trial_dir/render.<ext>`; fmt: "mp4", "webm" or "png", default the config's
-    (or out's suffix). Returns the summary dict of `VideoRecorder.close` (file relative to
-    trial_dir when inside it). Missing inputs raise HarnessError; rendering errors are reported.
-    """
-    trial_dir = Path(trial_dir)
-    if not trial_dir.is_dir():
-        raise HarnessError(f"{trial_dir}: no such trial folder")
-    trial_json = trial_dir / "trial.json"
-    records_path = trial_dir / RECORDS_FILE
-    config_path = trial_dir.parent.parent / "config.resolved.yaml"
-    required = (
-        (trial_json, "trial record"),
-        (records_path, "frame records (was the trial recorded with video?)"),
-        (config_path, "resolved experiment config"),
-    )
-    for path, what in required:
-        if not path.is_file():
-            raise HarnessError(f"{path}: missing {what}")
-    try:
-        trial = json.loads(trial_json.read_text(encoding="utf-8"))
-        controller, world_seed = str(trial["controller"]), int(trial["world_seed"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise HarnessError(f"{trial_json}: unreadable trial record ({exc.__class__.__name__}: {exc})") from exc
-    try:
-        rec = load_frame_records(records_path)
-    except (OSError, ValueError, KeyError) as exc:
-        raise HarnessError(f"{records_path}: unreadable frame records ({exc.__class__.__name__}: {exc})") from exc
-    absent = [key for key in REQUIRED_RECORDS if key not in rec]
-    if absent:
-        raise HarnessError(f"{records_path}: incomplete frame records (no {', '.join(absent)})")
-    cfg = load_experiment(config_path)
-
-    settings = cfg.video.model_dump()
-    if camera is not None:
-        settings["camera"] = camera.model_dump()
-    if size is not None:
-        settings["width"], settings["height"] = int(size[0]), int(size[1])
-    if fmt is None and out is not None and Path(out).suffix in (".mp4", ".webm"):
-        fmt = Path(out).suffix[1:]
-    if fmt is not None:
-        settings["format"] = fmt
-    if "fps" in rec:
-        settings["fps"] = float(rec["fps"])
-    try:
-        video_cfg = VideoConfig.model_validate(settings)
-    except ValidationError as exc:
-        raise HarnessError(f"render: {format_validation_error(exc)}") from exc
-    out_path = Path(out) if out is not None else video_path(trial_dir, RENDER_STEM, video_cfg.format)
-
-    from harness.worlds import build_world, default_cache_dir
-
-    client = new_client(cfg.trial.physics_rate_hz)
-    try:
-        renderer = prepare_renderer(client, video_cfg)
-        cache_dir = default_cache_dir()
-        world = build_world(client, cfg.world, world_seed, cache_dir)
-        urdf = write_snake_urdf(cfg.snake, Path(cache_dir) / "urdf")
-        snake = Snake.spawn(client, cfg.snake, urdf, (0.0, 0.0, 1.0), 0.0)
-        return _render_records(
-            client, rec, video_cfg, renderer, controller, snake, world.obstacle_ids, out_path, trial_dir
-        )
-    finally:
-        client.disconnect()
-
-
-def _render_records(
-    client: Any,
-    rec: dict[str, np.ndarray],
-    video_cfg: VideoConfig,
-    renderer: str,
-    controller: str,
-    snake: Snake,
-    obstacle_ids: Sequence[int],
-    out_path: Path,
-    base: Path,
-) -> dict:
-    overview_target = rec.get("overview_target", np.zeros(3))
-    cam = FollowCamera(client, video_cfg.camera, video_cfg.width, video_cfg.height, overview_target)
-    targets = rec["camera_target"]
-    recorded_camera = json.loads(str(rec["camera"])) if "camera" in rec else None
-    if recorded_camera is not None and recorded_camera.get("smoothing_s") != video_cfg.camera.smoothing_s:
-        targets = smooth_targets(rec["t"], rec["centroid"], video_cfg.camera.smoothing_s)
-    obstacle_poses = rec.get("obstacle_poses")
-    if obstacle_poses is not None and obstacle_poses.shape[1] != len(obstacle_ids):
-        log.warning(
-            "recorded %d obstacle poses but the rebuilt world has %d obstacles: obstacles stay where built",
-            obstacle_poses.shape[1], len(obstacle_ids),
-        )
-        obstacle_poses = None
-    sink = _FrameSink(client, renderer, video_cfg, out_path, controller)
-    for k in range(len(rec["t"])):
-        if sink.error is not None:
-            break
-        try:
-            client.resetBasePositionAndOrientation(
-                snake.body_id, rec["base_position"][k].tolist(), rec["base_orientation"][k].tolist()
-            )
-            snake.reset_joints(rec["joint_angles"][k])
-            if obstacle_poses is not None and not np.isnan(obstacle_poses[k]).any():
-                for body, pose in zip(obstacle_ids, obstacle_poses[k]):
-                    client.resetBasePositionAndOrientation(body, pose[:3].tolist(), pose[3:].tolist())
-            view = cam.view(targets[k])
-        except Exception as exc:  # noqa: BLE001 - reported like a recording failure
-            sink.fail(exc)
-            break
-        sink.emit(
-            view, cam.projection, float(rec["t"][k]), float(rec["displacement_m"][k]),
-            rec["lateral_modes"][k], rec["dorsal_modes"][k],
-        )
-    return sink.result(base)

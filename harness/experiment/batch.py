@@ -29,90 +29,24 @@ import subprocess
 import sys
 import time
 import traceback
-from dataclasses import dataclass
 from pathlib import Path
 
-from harness.batch.seeds import trial_seeds, world_seed
-from harness.config.load import canonical_hash, dump_resolved
+from harness.config.load import dump_resolved
 from harness.config.schema import ExperimentConfig
-from harness.errors import HarnessError
-from harness.outputs.records import atomic_write_json, atomic_write_npz, atomic_write_text, read_json
+from harness.core.atomic import atomic_write_json, atomic_write_npz, atomic_write_text, read_json
+from harness.core.errors import HarnessError
+from harness.core.seeds import trial_seeds, world_seed
+from harness.experiment.plan import TrialSpec, check_same_experiment, config_hash, is_finished, plan_trials
+from harness.experiment.plots import absition_plot
+from harness.experiment.tables import write_tables
+from harness.experiment.video import VideoObserver
+from harness.sim.calibration import friction_offsets
+from harness.sim.trial import run_trial
+from harness.worlds import world_recipe
 
 log = logging.getLogger(__name__)
 
 RECYCLE_EVERY = 4
-RECORD_VERSION = 1
-_HASH_EXCLUDE = {"name": True, "controllers": True, "video": True, "trial": {"poses", "repeats", "wall_time_limit_s"}}
-
-
-@dataclass(frozen=True)
-class TrialSpec:
-    trial_id: str
-    controller: str
-    pose: int
-    repeat: int
-    video: bool
-
-
-def trial_id(controller: str, pose: int, repeat: int) -> str:
-    return f"{controller}_p{pose:02d}_r{repeat:02d}"
-
-
-def config_hash(cfg: ExperimentConfig, spec: TrialSpec) -> str:
-    """Hash of everything that changes this trial's result (not video, not the batch size)."""
-    payload = cfg.model_dump(mode="json", exclude=_HASH_EXCLUDE)
-    return canonical_hash({"v": RECORD_VERSION, "cfg": payload, "controller": spec.controller, "pose": spec.pose, "repeat": spec.repeat})
-
-
-def _flatten(data, prefix: str = "") -> dict:
-    out = {}
-    for key, value in data.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(_flatten(value, name + "."))
-        else:
-            out[name] = value
-    return out
-
-
-def check_same_experiment(cfg: ExperimentConfig, out_dir: Path) -> None:
-    """Refuse to mix trials of different configs in one folder (finished results would be lost).
-
-    Extending a batch (more poses, repeats or controllers) or changing video settings is fine."""
-    from harness.config.load import load_experiment
-
-    resolved = out_dir / "config.resolved.yaml"
-    if not resolved.exists() or not (out_dir / "trials").is_dir():
-        return
-    try:
-        old = load_experiment(resolved)
-    except HarnessError:
-        return
-    before = _flatten(old.model_dump(mode="json", exclude=_HASH_EXCLUDE))
-    after = _flatten(cfg.model_dump(mode="json", exclude=_HASH_EXCLUDE))
-    changed = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k))
-    if changed:
-        shown = ", ".join(changed[:4]) + (f" and {len(changed) - 4} more" if len(changed) > 4 else "")
-        raise HarnessError(
-            f"{out_dir}: holds trials of a different config ({shown} changed); "
-            "use --fresh to replace them, or --out for a new folder"
-        )
-
-
-def plan_trials(cfg: ExperimentConfig, video: bool) -> list[TrialSpec]:
-    """Every trial of the experiment, pose-major so early results cover every controller."""
-    specs = []
-    for pose in range(cfg.trial.poses):
-        for repeat in range(cfg.trial.repeats):
-            for controller in cfg.controllers:
-                wants_video = video and cfg.video.enabled and (cfg.video.which == "all" or repeat == 0)
-                specs.append(TrialSpec(trial_id(controller, pose, repeat), controller, pose, repeat, wants_video))
-    return specs
-
-
-def is_finished(trial_dir: Path, expected_hash: str) -> bool:
-    record = read_json(trial_dir / "trial.json")
-    return record is not None and record.get("config_hash") == expected_hash and record.get("status") in ("ok", "failed")
 
 
 # ----------------------------------------------------------------------------- worker side ---
@@ -125,8 +59,8 @@ def _run_one(job: tuple) -> dict:
 
 
 def execute_trial(cfg: ExperimentConfig, spec: TrialSpec, trial_dir: Path, offsets: dict, cache_dir: Path | None, plots: bool = True) -> dict:
-    from harness.sim.trial import run_trial
-
+    """Run one trial into trial_dir (records, time series, plot, video) and return its record.
+    A trial that raises is recorded as failed with the exception; the caller goes on."""
     seeds = trial_seeds(cfg.seed, cfg.world.seed, spec.pose, spec.repeat)
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     record = {
@@ -147,14 +81,12 @@ def execute_trial(cfg: ExperimentConfig, spec: TrialSpec, trial_dir: Path, offse
     trial_dir.mkdir(parents=True, exist_ok=True)
     wall0 = time.perf_counter()
     try:
+        observer = None
+        if spec.video:
+            centre = cfg.world.start_region.center_m
+            observer = VideoObserver(cfg.video, trial_dir, overview_target=(centre[0], centre[1], 0.0))
         result = run_trial(
-            cfg,
-            spec.controller,
-            spec.pose,
-            seeds,
-            (offsets["lateral"], offsets["dorsal"]),
-            cache_dir,
-            video_dir=trial_dir if spec.video else None,
+            cfg, spec.controller, spec.pose, seeds, (offsets["lateral"], offsets["dorsal"]), cache_dir, observer=observer
         )
     except Exception as exc:  # a crashed trial is recorded, the batch goes on
         record.update(
@@ -167,12 +99,10 @@ def execute_trial(cfg: ExperimentConfig, spec: TrialSpec, trial_dir: Path, offse
         )
         atomic_write_json(trial_dir / "trial.json", record)
         return record
-    atomic_write_npz(trial_dir / "timeseries.npz", result.timeseries)
+    atomic_write_npz(trial_dir / "timeseries.npz", result.timeseries.to_arrays())
     plot_error = None
     if plots:
         try:
-            from harness.outputs.plots import absition_plot
-
             absition_plot(result.timeseries, cfg, spec.controller, trial_dir / "absition.png", title=spec.trial_id)
         except Exception as exc:  # a plot failure must not lose the trial
             plot_error = f"{exc.__class__.__name__}: {exc}"
@@ -226,8 +156,6 @@ def _host() -> dict:
 
 def _prebuild_world(cfg: ExperimentConfig, cache_dir: Path | None) -> dict:
     """Build (or load) the world recipe once in the parent so workers hit the cache."""
-    from harness.worlds import world_recipe
-
     _, info = world_recipe(cfg.world, world_seed(cfg.seed, cfg.world.seed), cache_dir)
     return info
 
@@ -277,9 +205,6 @@ def run_batch(
     plots: bool = True,
 ) -> int:
     """Run every trial of cfg into out_dir. Returns the exit code: 0 all ok, 1 some failed."""
-    from harness.outputs.tables import write_tables
-    from harness.sim.calibration import friction_offsets
-
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     out_dir = Path(out_dir)
     workers = max(1, workers or os.cpu_count() or 1)
@@ -290,25 +215,9 @@ def run_batch(
     world_info = _prebuild_world(cfg, cache_dir)
     offsets = friction_offsets(cfg, cache_dir)
     log.info("friction offsets: lateral %.4f rad (%s), dorsal %.4f rad (%s)", offsets["lateral"], offsets["source"]["lateral"], offsets["dorsal"], offsets["source"]["dorsal"])
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        if fresh and (out_dir / "trials").exists():
-            log.info("--fresh: removing %s", out_dir / "trials")
-            shutil.rmtree(out_dir / "trials")
-        atomic_write_text(out_dir / "config.resolved.yaml", dump_resolved(cfg))
-    except OSError as exc:
-        raise HarnessError(f"{out_dir}: cannot write results ({exc.strerror or exc})") from exc
-
+    _prepare_folder(cfg, out_dir, fresh)
     specs = plan_trials(cfg, video)
-    todo = []
-    for spec in specs:
-        trial_dir = out_dir / "trials" / spec.trial_id
-        record = read_json(trial_dir / "trial.json")
-        finished = is_finished(trial_dir, config_hash(cfg, spec))
-        if finished and retry_failed and record and record.get("status") == "failed":
-            finished = False
-        if not finished:
-            todo.append(spec)
+    todo = _unfinished(cfg, specs, out_dir, retry_failed)
     skipped = len(specs) - len(todo)
     if skipped:
         log.info("resume: %d of %d trials already finished, %d to run", skipped, len(specs), len(todo))
@@ -329,24 +238,8 @@ def run_batch(
 
     cfg_data = cfg.model_dump(mode="json")
     jobs = [(cfg_data, spec, str(out_dir), offsets, str(cache_dir) if cache_dir else None, plots) for spec in todo]
-    progress = _Progress(len(specs), skipped)
     wall0 = time.perf_counter()
-    try:
-        if workers == 1 or len(jobs) <= 1:
-            for job in jobs:
-                progress.update(_run_one(job))
-        else:
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(processes=min(workers, len(jobs)), maxtasksperchild=RECYCLE_EVERY) as pool:
-                for record in pool.imap_unordered(_run_one, jobs, chunksize=1):
-                    progress.update(record)
-    except OSError as exc:
-        if exc.errno == errno.ENOSPC:
-            raise HarnessError(f"{out_dir}: disk full; finished trials are kept, rerun to resume") from exc
-        raise
-    finally:
-        progress.close()
-
+    _execute(jobs, workers, _Progress(len(specs), skipped), out_dir)
     try:
         table = write_tables(out_dir, cfg)
     except OSError as exc:
@@ -363,3 +256,48 @@ def run_batch(
             print(f"  {trial}: {reason}", file=sys.stderr)
         return 1
     return 0
+
+
+def _prepare_folder(cfg: ExperimentConfig, out_dir: Path, fresh: bool) -> None:
+    """Create out_dir (emptying its trials with fresh) and write the resolved config."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        if fresh and (out_dir / "trials").exists():
+            log.info("--fresh: removing %s", out_dir / "trials")
+            shutil.rmtree(out_dir / "trials")
+        atomic_write_text(out_dir / "config.resolved.yaml", dump_resolved(cfg))
+    except OSError as exc:
+        raise HarnessError(f"{out_dir}: cannot write results ({exc.strerror or exc})") from exc
+
+
+def _unfinished(cfg: ExperimentConfig, specs: list[TrialSpec], out_dir: Path, retry_failed: bool) -> list[TrialSpec]:
+    """The specs whose trial is not finished under this config (resume)."""
+    todo = []
+    for spec in specs:
+        trial_dir = out_dir / "trials" / spec.trial_id
+        finished = is_finished(trial_dir, config_hash(cfg, spec))
+        if finished and retry_failed:
+            record = read_json(trial_dir / "trial.json")
+            finished = not (record and record.get("status") == "failed")
+        if not finished:
+            todo.append(spec)
+    return todo
+
+
+def _execute(jobs: list[tuple], workers: int, progress: "_Progress", out_dir: Path) -> None:
+    """Run the jobs, in this process or in a pool of spawned, recycled workers."""
+    try:
+        if workers == 1 or len(jobs) <= 1:
+            for job in jobs:
+                progress.update(_run_one(job))
+        else:
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(processes=min(workers, len(jobs)), maxtasksperchild=RECYCLE_EVERY) as pool:
+                for record in pool.imap_unordered(_run_one, jobs, chunksize=1):
+                    progress.update(record)
+    except OSError as exc:
+        if exc.errno == errno.ENOSPC:
+            raise HarnessError(f"{out_dir}: disk full; finished trials are kept, rerun to resume") from exc
+        raise
+    finally:
+        progress.close()

@@ -11,7 +11,12 @@ import logging
 import sys
 from pathlib import Path
 
-from harness.errors import HarnessError
+from pydantic import ValidationError
+
+from harness.config.load import apply_overrides, dump_resolved, format_validation_error, load_experiment, read_yaml_mapping
+from harness.config.schema import CameraConfig
+from harness.core.errors import HarnessError
+from harness.core.paths import default_cache_dir
 
 log = logging.getLogger("harness")
 
@@ -72,14 +77,10 @@ def _size(text: str, option: str) -> tuple[int, int]:
 
 
 def _cache_dir(args) -> Path:
-    from harness.worlds import default_cache_dir
-
     return args.cache_dir if args.cache_dir is not None else default_cache_dir()
 
 
 def cmd_validate(args) -> int:
-    from harness.config.load import dump_resolved, load_experiment
-
     bad = 0
     for path in args.configs:
         try:
@@ -97,8 +98,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from harness.batch.runner import run_batch
-    from harness.config.load import load_experiment
+    from harness.experiment.batch import run_batch  # heavy: PyBullet, OpenCV, matplotlib
 
     cfg = load_experiment(args.config, args.overrides)
     if args.workers is not None and args.workers < 1:
@@ -111,8 +111,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_preview(args) -> int:
-    from harness.config.load import load_experiment
-    from harness.outputs.preview import preview
+    from harness.commands.preview import preview  # heavy: PyBullet and OpenCV
 
     cfg = load_experiment(args.config, args.overrides)
     if not args.out.parent.is_dir():
@@ -123,31 +122,22 @@ def cmd_preview(args) -> int:
 
 
 def _top_keys(path: Path) -> set:
-    from harness.config.load import read_yaml_mapping
-
     return set(read_yaml_mapping(path))
 
 
 def cmd_render(args) -> int:
-    from harness.config.load import apply_overrides
-    from harness.config.schema import CameraConfig
-    from harness.outputs.video import render_trial
+    from harness.commands.rerender import render_trial  # heavy: PyBullet and OpenCV
 
     camera = None
     if args.camera:
-        from pydantic import ValidationError
-
-        from harness.config.load import format_validation_error
-        from harness.config.load import load_experiment as _load
-
         resolved = args.trial_dir.parent.parent / "config.resolved.yaml"
-        base = _load(resolved).video.camera.model_dump(mode="json") if resolved.exists() else {}
+        base = load_experiment(resolved).video.camera.model_dump(mode="json") if resolved.exists() else {}
         try:
             camera = CameraConfig.model_validate(apply_overrides(base, args.camera))
         except ValidationError as exc:
             raise HarnessError(f"--camera: {format_validation_error(exc)}") from None
     size = _size(args.size, "--size") if args.size else None
-    result = render_trial(args.trial_dir, camera=camera, size=size, out=args.out, fmt=args.format)
+    result = render_trial(args.trial_dir, camera=camera, size=size, out=args.out, fmt=args.format, cache_dir=_cache_dir(args))
     if result.get("status") != "ok":
         raise HarnessError(f"{args.trial_dir}: render failed: {result.get('error')}")
     print(f"{args.trial_dir / result['file']}: {result['frames']} frames")
@@ -155,8 +145,7 @@ def cmd_render(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from harness.config.load import load_experiment
-    from harness.outputs.tables import write_tables
+    from harness.experiment.tables import write_tables  # heavy: matplotlib
 
     if not args.results.is_dir():
         raise HarnessError(f"{args.results}: no such results folder")
@@ -168,8 +157,7 @@ def cmd_table(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from harness.config.load import load_experiment
-    from harness.sim.calibration import friction_offsets
+    from harness.sim.calibration import friction_offsets  # heavy: PyBullet
 
     cfg = load_experiment(args.config, args.overrides)
     offsets = friction_offsets(cfg, _cache_dir(args))

@@ -1,0 +1,1 @@
+"""The experiment layer: batches of trials, their records, tables, statistics, plots and video."""

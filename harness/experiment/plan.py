@@ -1,0 +1,91 @@
+"""The trials of an experiment, and how a finished trial is recognised (resume), simulator-free.
+
+A trial is (controller, pose, repeat). Its `config_hash` covers everything that changes its
+result; a trial folder whose `trial.json` carries the same hash and a final status is finished
+and skipped on a rerun. `RECORD_VERSION` is part of every hash: bump it whenever the code changes
+results (even in the last bits), so that resume never mixes trials of old and new code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from harness.config.load import canonical_hash, load_experiment
+from harness.config.schema import ExperimentConfig
+from harness.core.atomic import read_json
+from harness.core.errors import HarnessError
+
+RECORD_VERSION = 1
+HASH_EXCLUDE = {"name": True, "controllers": True, "video": True, "trial": {"poses", "repeats", "wall_time_limit_s"}}
+"""Config fields that do not change a trial's result: names, which trials exist, video, the
+wall-clock limit."""
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    trial_id: str
+    controller: str
+    pose: int
+    repeat: int
+    video: bool
+
+
+def trial_id(controller: str, pose: int, repeat: int) -> str:
+    return f"{controller}_p{pose:02d}_r{repeat:02d}"
+
+
+def config_hash(cfg: ExperimentConfig, spec: TrialSpec) -> str:
+    """Hash of everything that changes this trial's result (not video, not the batch size)."""
+    payload = cfg.model_dump(mode="json", exclude=HASH_EXCLUDE)
+    return canonical_hash({"v": RECORD_VERSION, "cfg": payload, "controller": spec.controller, "pose": spec.pose, "repeat": spec.repeat})
+
+
+def plan_trials(cfg: ExperimentConfig, video: bool) -> list[TrialSpec]:
+    """Every trial of the experiment, pose-major so early results cover every controller."""
+    specs = []
+    for pose in range(cfg.trial.poses):
+        for repeat in range(cfg.trial.repeats):
+            for controller in cfg.controllers:
+                wants_video = video and cfg.video.enabled and (cfg.video.which == "all" or repeat == 0)
+                specs.append(TrialSpec(trial_id(controller, pose, repeat), controller, pose, repeat, wants_video))
+    return specs
+
+
+def is_finished(trial_dir: Path, expected_hash: str) -> bool:
+    record = read_json(trial_dir / "trial.json")
+    return record is not None and record.get("config_hash") == expected_hash and record.get("status") in ("ok", "failed")
+
+
+def flatten(data: dict, prefix: str = "") -> dict:
+    """{"a.b": leaf} of a nested dict."""
+    out = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def check_same_experiment(cfg: ExperimentConfig, out_dir: Path) -> None:
+    """Refuse to mix trials of different configs in one folder (finished results would be lost).
+
+    Extending a batch (more poses, repeats or controllers) or changing video settings is fine."""
+    resolved = out_dir / "config.resolved.yaml"
+    if not resolved.exists() or not (out_dir / "trials").is_dir():
+        return
+    try:
+        old = load_experiment(resolved)
+    except HarnessError:
+        return
+    before = flatten(old.model_dump(mode="json", exclude=HASH_EXCLUDE))
+    after = flatten(cfg.model_dump(mode="json", exclude=HASH_EXCLUDE))
+    changed = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k))
+    if changed:
+        shown = ", ".join(changed[:4]) + (f" and {len(changed) - 4} more" if len(changed) > 4 else "")
+        raise HarnessError(
+            f"{out_dir}: holds trials of a different config ({shown} changed); "
+            "use --fresh to replace them, or --out for a new folder"
+        )

@@ -1,0 +1,1 @@
+"""The world kinds, one module each; every module here is imported by `harness.worlds.kind`."""
