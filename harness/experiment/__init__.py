@@ -1,0 +1,1 @@
+"""Experiment design and analysis without the simulator: sweep files and paired statistics."""
