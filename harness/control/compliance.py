@@ -28,11 +28,20 @@ Sign convention: tau_ext_i > 0 when the environment pushes joint i toward larger
 F_j > 0 when the environment pushes window j's shape toward a larger amplitude.
 
 Mode codes: 0 = NC, 1 = PDC, 2 = NDC. Filter codes: 0 NC, 1 PDC, 2 NDC, 3 DS.
+
+Cost: a step runs at every control step on a few windows and joints, where a numpy call costs
+more than the arithmetic it does. So the per-window recurrences (steps 4-7, window births and
+deaths) run on Python floats, in the same operations and order as the array form (so the results
+are the same to the bit), and numpy is kept for the (windows, joints) products. The weights and
+the wave of step 8 are what step 1 and 2 need at the next step (same windows, same time): the
+state carries them (`PlaneState.shape_t`), so each step evaluates the window sigmoids once.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -41,6 +50,7 @@ from harness.control import windows as win
 MODE_NC, MODE_PDC, MODE_NDC = 0, 1, 2
 FILTER_CODES = {"NC": 0, "PDC": 1, "NDC": 2, "DS": 3}
 MODE_NAMES = ("NC", "PDC", "NDC")
+_FILTER_DS = FILTER_CODES["DS"]
 
 
 @dataclass(frozen=True)
@@ -67,29 +77,43 @@ class PlaneParams:
     filter: int  # FILTER_CODES
     joint_limit: float  # set-points clipped to +- this [rad]
 
-    @property
+    @cached_property
     def speed(self) -> float:
         """Window (and wave) speed along the body [s-units/s]."""
         return self.omega / self.eta if self.travel else 0.0
 
-    @property
+    @cached_property
     def n0(self) -> int:
         """Windows tiling the body when they do not travel."""
         return win.initial_window_count(self.window_length)
 
-    @property
+    @cached_property
     def c(self) -> int:
         """Id of the window whose left edge is at s = 0 at t = 0."""
         return win.tail_index(self.window_length, self.slope) if self.travel else self.n0 - 1
 
-    @property
+    @cached_property
     def slots(self) -> int:
         return win.slot_count(self.window_length, self.slope, self.travel)
+
+    @cached_property
+    def eta_s(self) -> np.ndarray:
+        """eta * s (J,) [rad], the spatial part of the wave's phase."""
+        return self.eta * self.s
+
+    @cached_property
+    def margin(self) -> float:
+        """Sigmoid tail beyond which a window counts as off the body [s-units]."""
+        return win.margin(self.slope)
 
 
 @dataclass
 class PlaneState:
-    """State of one plane's windows; slot arrays have shape (slots,). Empty slot: id -1."""
+    """State of one plane's windows; slot arrays have shape (slots,). Empty slot: id -1.
+
+    `weights`, `wave` are derived, not state: the window weights (slots, J) and the wave
+    sin(eta s - omega t + phase) (J,) at time `shape_t` for these windows under `shape_params`,
+    kept so the next step at t = shape_t reuses them. Any other (params, t) recomputes them."""
 
     window_id: np.ndarray  # (slots,) int64, -1 = empty
     amp: np.ndarray  # (slots,) A_d [rad]
@@ -97,148 +121,257 @@ class PlaneState:
     absition: np.ndarray  # (slots,) [rad s]
     mode: np.ndarray  # (slots,) int8 mode code
     next_id: int  # id of the next window to be born
+    shape_t: float = math.nan  # time of `weights` and `wave` [s]
+    weights: np.ndarray | None = field(default=None, repr=False)  # (slots, J) [-]
+    wave: np.ndarray | None = field(default=None, repr=False)  # (J,) [-]
+    shape_params: PlaneParams | None = field(default=None, repr=False, compare=False)
+
+
+_INITIAL_MODES = (MODE_NC, MODE_PDC, MODE_NDC, MODE_NC)  # by filter code
 
 
 def initial_mode(params: PlaneParams) -> int:
-    return {0: MODE_NC, 1: MODE_PDC, 2: MODE_NDC, 3: MODE_NC}[params.filter]
+    return _INITIAL_MODES[params.filter]
 
 
 def init_plane(params: PlaneParams) -> PlaneState:
     """Windows on the body at t = 0, each at A_d = A0, at rest, absition 0; ids from 0."""
     n = params.slots
-    state = PlaneState(
-        window_id=np.full(n, -1, dtype=np.int64),
-        amp=np.zeros(n),
-        amp_rate=np.zeros(n),
-        absition=np.zeros(n),
-        mode=np.zeros(n, dtype=np.int8),
-        next_id=0,
-    )
+    ids, amp, rate, absition, mode = [-1] * n, [0.0] * n, [0.0] * n, [0.0] * n, [0] * n
     if params.travel:
-        _advance_windows(params, state, 0.0)
+        next_id, _ = _advance_windows(params, ids, amp, rate, absition, mode, 0, 0.0)
     else:
+        next_id = 0
         for _ in range(params.n0):
-            _birth(params, state)
-    return state
+            next_id = _birth(params, ids, amp, rate, absition, mode, next_id)
+    return _pack(ids, amp, rate, absition, mode, next_id)
 
 
-def _birth(params: PlaneParams, state: PlaneState) -> None:
-    free = np.flatnonzero(state.window_id < 0)
-    if free.size == 0:
-        raise RuntimeError("no free window slot: slot_count is too small (bug)")
-    k = free[0]
-    state.window_id[k] = state.next_id
-    state.amp[k] = params.a0
-    state.amp_rate[k] = 0.0
-    state.absition[k] = 0.0
-    state.mode[k] = initial_mode(params)
-    state.next_id += 1
+def _pack(ids: list, amp: list, rate: list, absition: list, mode: list, next_id: int) -> PlaneState:
+    return PlaneState(
+        window_id=np.array(ids, dtype=np.int64),
+        amp=np.array(amp, dtype=float),
+        amp_rate=np.array(rate, dtype=float),
+        absition=np.array(absition, dtype=float),
+        mode=np.array(mode, dtype=np.int8),
+        next_id=next_id,
+    )
 
 
-def _advance_windows(params: PlaneParams, state: PlaneState, t: float) -> None:
-    """Drop windows that left the tail and give birth at the head, for time t (in place)."""
+def _birth(params: PlaneParams, ids: list, amp: list, rate: list, absition: list, mode: list, next_id: int) -> int:
+    """A new window with id next_id in the first free slot, at A0 and at rest (lists in place);
+    returns the next id."""
+    try:
+        k = ids.index(-1)
+    except ValueError:
+        raise RuntimeError("no free window slot: slot_count is too small (bug)") from None
+    ids[k] = next_id
+    amp[k] = params.a0
+    rate[k] = 0.0
+    absition[k] = 0.0
+    mode[k] = initial_mode(params)
+    return next_id + 1
+
+
+def _advance_windows(
+    params: PlaneParams, ids: list, amp: list, rate: list, absition: list, mode: list, next_id: int, t: float
+) -> tuple[int, bool]:
+    """Drop windows that left the tail and give birth at the head, for time t (lists in place).
+
+    Left edges as in `windows.left_edges`: s_l = v t + (c - id) L. Returns (next id, whether any
+    window was dropped or born)."""
     if not params.travel:
-        return
-    margin = win.margin(params.slope)
-    alive = state.window_id >= 0
-    if alive.any():
-        left = win.left_edges(state.window_id, t, params.speed, params.window_length, params.c)
-        gone = alive & (left > 1.0 + margin)
-        state.window_id[gone] = -1
-        state.amp[gone] = 0.0
-        state.amp_rate[gone] = 0.0
-        state.absition[gone] = 0.0
-        state.mode[gone] = 0
-    while True:
-        left_new = win.left_edges(np.array([state.next_id]), t, params.speed, params.window_length, params.c)[0]
-        if left_new + params.window_length <= -margin:
-            break
-        _birth(params, state)
+        return next_id, False
+    speed, length, c = params.speed, params.window_length, params.c
+    margin = params.margin
+    vt = speed * t
+    changed = False
+    for k, i in enumerate(ids):
+        if i >= 0 and vt + (c - float(i)) * length > 1.0 + margin:
+            ids[k], amp[k], rate[k], absition[k], mode[k] = -1, 0.0, 0.0, 0.0, 0
+            changed = True
+    while vt + (c - float(next_id)) * length + length > -margin:
+        next_id = _birth(params, ids, amp, rate, absition, mode, next_id)
+        changed = True
+    return next_id, changed
+
+
+def _edge_list(params: PlaneParams, ids: list, t: float) -> tuple[list, list]:
+    """(left, right) edges [s-units] of every slot at time t; None for empty slots."""
+    length = params.window_length
+    if params.travel:
+        vt, c = params.speed * t, params.c
+        left = [vt + (c - float(i)) * length if i >= 0 else None for i in ids]
+        right = [x + length if x is not None else None for x in left]
+        return left, right
+    c = params.c
+    left, right = [], []
+    for i in ids:
+        if i < 0:
+            left.append(None)
+            right.append(None)
+            continue
+        lo = (c - i) * length
+        hi = lo + length
+        left.append(-math.inf if lo <= 1e-12 else lo)
+        right.append(math.inf if hi >= 1.0 - 1e-9 else hi)
+    return left, right
 
 
 def edges(params: PlaneParams, state: PlaneState, t: float) -> tuple[np.ndarray, np.ndarray]:
     """(left, right) edges of every slot at time t; NaN for empty slots."""
-    ids = state.window_id
-    if params.travel:
-        left = win.left_edges(ids, t, params.speed, params.window_length, params.c)
-        right = left + params.window_length
-    else:
-        left = (params.c - ids) * params.window_length
-        right = left + params.window_length
-        left = np.where(left <= 1e-12, -np.inf, left)
-        right = np.where(right >= 1.0 - 1e-9, np.inf, right)
-    empty = ids < 0
-    left = np.where(empty, np.nan, left)
-    right = np.where(empty, np.nan, right)
-    return left, right
+    left, right = _edge_list(params, state.window_id.tolist(), t)
+    nan = math.nan
+    return (
+        np.array([nan if x is None else x for x in left]),
+        np.array([nan if x is None else x for x in right]),
+    )
+
+
+def _weights(params: PlaneParams, ids: list, t: float) -> np.ndarray:
+    """(slots, J) window weights at time t for these window ids; zero rows for empty slots."""
+    left, right = _edge_list(params, ids, t)
+    empty = [k for k, x in enumerate(left) if x is None]
+    if empty:
+        left = [0.0 if x is None else x for x in left]
+        right = [0.0 if x is None else x for x in right]
+    w = win.bump_weights(params.s, np.array(left + right), params.slope)
+    if empty:
+        w[empty] = 0.0
+    return w
+
+
+def _wave(params: PlaneParams, t: float) -> np.ndarray:
+    """sin(eta s - omega t + phase), (J,) [-]."""
+    return np.sin(params.eta_s - params.omega * t + params.phase)
 
 
 def weights(params: PlaneParams, state: PlaneState, t: float) -> np.ndarray:
     """(slots, J) window weights at time t; zero rows for empty slots."""
-    left, right = edges(params, state, t)
-    w = win.window_weights(params.s, left, right, params.slope)
-    # Weights are differences of sigmoids (finite) or NaN for empty slots; np.where gives what
-    # np.nan_to_num(w, nan=0.0) gives for such arrays, at a third of its cost.
-    return np.where(np.isnan(w), 0.0, w)
+    return _weights(params, state.window_id.tolist(), t)
 
 
 def jacobian(params: PlaneParams, state: PlaneState, t: float) -> np.ndarray:
     """J[j, i] = d theta_i / d A_j at time t, shape (slots, J)."""
-    wave = np.sin(params.eta * params.s - params.omega * t + params.phase)
-    return weights(params, state, t) * wave[None, :]
+    return weights(params, state, t) * _wave(params, t)[None, :]
 
 
 def setpoints(params: PlaneParams, state: PlaneState, t: float) -> np.ndarray:
     """theta_i = kappa + A(s_i, t) sin(eta s_i - omega t + phase), clipped to the joint range."""
     if not params.enabled:
         return np.zeros_like(params.s)
-    amp_at_joint = state.amp @ weights(params, state, t)
-    wave = np.sin(params.eta * params.s - params.omega * t + params.phase)
-    return np.clip(params.offset + amp_at_joint * wave, -params.joint_limit, params.joint_limit)
+    return _shape(params, state.amp, weights(params, state, t), _wave(params, t))
 
 
-def _modes(params: PlaneParams, state: PlaneState) -> np.ndarray:
-    if params.filter != FILTER_CODES["DS"]:
-        return np.full_like(state.mode, initial_mode(params))
-    mode = state.mode.copy()
-    a = state.absition
-    nc = mode == MODE_NC
-    mode[nc & (a < params.lower)] = MODE_PDC
-    mode[nc & (a > params.upper)] = MODE_NDC
-    mode[(state.mode == MODE_PDC) & (a >= 0.0)] = MODE_NC
-    mode[(state.mode == MODE_NDC) & (a <= 0.0)] = MODE_NC
+def _shape(params: PlaneParams, amp: np.ndarray, w: np.ndarray, wave: np.ndarray) -> np.ndarray:
+    """Set-points (J,) [rad] of amplitudes (slots,) with weights (slots, J) and wave (J,)."""
+    theta = params.offset + (amp @ w) * wave
+    # clip to the joint range; np.maximum / np.minimum are np.clip's operations without its
+    # per-call overhead
+    np.maximum(theta, -params.joint_limit, out=theta)
+    return np.minimum(theta, params.joint_limit, out=theta)
+
+
+def _next_mode(params: PlaneParams, mode: int, absition: float) -> int:
+    """DS switching of one window (module docstring, step 5); other filters: a fixed mode."""
+    if params.filter != _FILTER_DS:
+        return initial_mode(params)
+    if mode == MODE_NC:
+        new = MODE_NC
+        if absition < params.lower:
+            new = MODE_PDC
+        if absition > params.upper:
+            new = MODE_NDC
+        return new
+    if mode == MODE_PDC:
+        return MODE_NC if absition >= 0.0 else MODE_PDC
+    if mode == MODE_NDC:
+        return MODE_NC if absition <= 0.0 else MODE_NDC
     return mode
+
+
+@dataclass
+class _Update:
+    """One plane's windows after steps 1-7 of a control step, as Python lists (slots,)."""
+
+    ids: list
+    amp: list
+    rate: list
+    absition: list
+    mode: list
+    next_id: int
+    ids_changed: bool  # a window was born or dropped
+
+
+def _update(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_ext: np.ndarray) -> _Update:
+    """Steps 1-7 of the module docstring for one enabled plane at time t."""
+    ids = state.window_id.tolist()
+    amp = state.amp.tolist()
+    rate = state.amp_rate.tolist()
+    absition = state.absition.tolist()
+    mode = state.mode.tolist()
+    next_id, changed = _advance_windows(params, ids, amp, rate, absition, mode, state.next_id, t)
+    if not changed and state.shape_t == t and state.shape_params is params:
+        w, wave = state.weights, state.wave
+    else:
+        w, wave = _weights(params, ids, t), _wave(params, t)
+    force = ((w * wave[None, :]) @ tau_ext).tolist()  # F = J tau_ext, (slots,) [N m]
+    m, b, k = params.mass, params.damping, params.stiffness
+    a0, max_amp, offset = params.a0, params.max_amp, params.friction_offset
+    den = m + dt * b + dt * dt * k
+    for j, i in enumerate(ids):
+        if i < 0:
+            amp[j], rate[j], absition[j], mode[j] = 0.0, 0.0, 0.0, 0
+            continue
+        a = amp[j]
+        r = (m * rate[j] + dt * (force[j] - k * (a - a0))) / den  # M A'' + B A' + K (A - A0) = F
+        md = _next_mode(params, mode[j], absition[j])
+        # np.maximum / np.minimum semantics (NaN passes, -0.0 is kept)
+        if md == MODE_PDC and r < 0.0:
+            r = 0.0
+        elif md == MODE_NDC and r > 0.0:
+            r = 0.0
+        a = a + dt * r
+        if a > max_amp:
+            a, r = max_amp, 0.0
+        elif a < -max_amp:
+            a, r = -max_amp, 0.0
+        amp[j], rate[j], mode[j] = a, r, md
+        absition[j] = absition[j] + (a - a0 - offset) * dt  # absition, eq. 7 [rad s]
+    return _Update(ids, amp, rate, absition, mode, next_id, changed)
+
+
+def _finish(
+    params: PlaneParams, state: PlaneState, up: _Update, t_next: float, w: np.ndarray, wave: np.ndarray
+) -> tuple[PlaneState, np.ndarray]:
+    """The new plane state (with its weights and wave at t_next) and its set-points at t_next."""
+    # Arrays the update left as they were are shared with the old state (the law never writes
+    # into a state's arrays).
+    window_id = state.window_id if not up.ids_changed else np.array(up.ids, dtype=np.int64)
+    mode = state.mode if up.mode == state.mode.tolist() else np.array(up.mode, dtype=np.int8)
+    amp, amp_rate, absition = np.array((up.amp, up.rate, up.absition))
+    new = PlaneState(
+        window_id=window_id,
+        amp=amp,
+        amp_rate=amp_rate,
+        absition=absition,
+        mode=mode,
+        next_id=up.next_id,
+        shape_t=t_next,
+        weights=w,
+        wave=wave,
+        shape_params=params,
+    )
+    return new, _shape(params, amp, w, wave)
 
 
 def step_plane(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_ext: np.ndarray) -> tuple[PlaneState, np.ndarray]:
     """One control step of one plane. tau_ext: (J,) [N m]. Returns (new state, set-points (J,) [rad])."""
     if not params.enabled:
         return state, np.zeros_like(params.s)
-    new = PlaneState(
-        window_id=state.window_id.copy(),
-        amp=state.amp.copy(),
-        amp_rate=state.amp_rate.copy(),
-        absition=state.absition.copy(),
-        mode=state.mode.copy(),
-        next_id=state.next_id,
-    )
-    _advance_windows(params, new, t)
-    alive = new.window_id >= 0
-    force = jacobian(params, new, t) @ tau_ext  # F = J tau_ext, (slots,) [N m]
-    m, b, k = params.mass, params.damping, params.stiffness
-    rate = (m * new.amp_rate + dt * (force - k * (new.amp - params.a0))) / (m + dt * b + dt * dt * k)
-    new.mode = _modes(params, new)
-    rate = np.where(new.mode == MODE_PDC, np.maximum(rate, 0.0), rate)
-    rate = np.where(new.mode == MODE_NDC, np.minimum(rate, 0.0), rate)
-    amp = new.amp + dt * rate
-    clipped = np.abs(amp) > params.max_amp
-    amp = np.clip(amp, -params.max_amp, params.max_amp)
-    rate = np.where(clipped, 0.0, rate)
-    new.amp = np.where(alive, amp, 0.0)
-    new.amp_rate = np.where(alive, rate, 0.0)
-    new.absition = np.where(alive, new.absition + (new.amp - params.a0 - params.friction_offset) * dt, 0.0)
-    new.mode = np.where(alive, new.mode, 0).astype(np.int8)
-    return new, setpoints(params, new, t + dt)
+    up = _update(params, state, t, dt, tau_ext)
+    t_next = t + dt
+    return _finish(params, state, up, t_next, _weights(params, up.ids, t_next), _wave(params, t_next))
 
 
 # ------------------------------------------------------------------------- two planes ---
@@ -253,6 +386,13 @@ class ControllerParams:
     n_joints: int
     dt: float  # control period [s]
     name: str = "NC"
+
+    @cached_property
+    def pair(self) -> "_PlanePair | None":
+        """Joint evaluation of both planes' shapes, when both are enabled with as many joints."""
+        if not (self.lateral.enabled and self.dorsal.enabled) or len(self.lateral.s) != len(self.dorsal.s):
+            return None
+        return _PlanePair.of(self.lateral, self.dorsal)
 
 
 @dataclass
@@ -280,12 +420,71 @@ def step(params: ControllerParams, state: ControllerState, tau_ext: np.ndarray) 
     """One control step at time state.t with measured tau_ext (n_joints,) [N m].
 
     Returns the state at t + dt and the joint set-points (n_joints,) [rad] for t + dt. The two
-    planes see only their own joints' torques and share no state.
+    planes see only their own joints' torques and share no state (the weights and waves of both
+    planes are evaluated in one numpy pass, row by row, which couples no values).
     """
     t, dt = state.t, params.dt
-    lat, theta_lat = step_plane(params.lateral, state.lateral, t, dt, tau_ext[params.lateral_joints])
-    dor, theta_dor = step_plane(params.dorsal, state.dorsal, t, dt, tau_ext[params.dorsal_joints])
+    t_next = t + dt
+    pair = params.pair
+    if pair is None:
+        lat, theta_lat = step_plane(params.lateral, state.lateral, t, dt, tau_ext[params.lateral_joints])
+        dor, theta_dor = step_plane(params.dorsal, state.dorsal, t, dt, tau_ext[params.dorsal_joints])
+    else:
+        up_lat = _update(params.lateral, state.lateral, t, dt, tau_ext[params.lateral_joints])
+        up_dor = _update(params.dorsal, state.dorsal, t, dt, tau_ext[params.dorsal_joints])
+        (w_lat, w_dor), (wave_lat, wave_dor) = pair.shapes(up_lat.ids, up_dor.ids, t_next)
+        lat, theta_lat = _finish(params.lateral, state.lateral, up_lat, t_next, w_lat, wave_lat)
+        dor, theta_dor = _finish(params.dorsal, state.dorsal, up_dor, t_next, w_dor, wave_dor)
     theta = np.empty(params.n_joints)
     theta[params.lateral_joints] = theta_lat
     theta[params.dorsal_joints] = theta_dor
-    return ControllerState(t=t + dt, lateral=lat, dorsal=dor, theta=theta), theta
+    return ControllerState(t=t_next, lateral=lat, dorsal=dor, theta=theta), theta
+
+
+@dataclass(frozen=True)
+class _PlanePair:
+    """Both planes' window weights and waves in one numpy pass: the same per-element operations
+    as `_weights` and `_wave` on each plane (so the same values), on stacked rows.
+
+    Sigmoid rows: (lateral left edges, dorsal left edges, lateral right edges, dorsal right
+    edges), each row with its plane's s and slope."""
+
+    lateral: PlaneParams
+    dorsal: PlaneParams
+    s_rows: np.ndarray  # (2 (n_lat + n_dor), J) s of each sigmoid row [-]
+    slope_rows: np.ndarray  # (2 (n_lat + n_dor), 1) [1/s-unit]
+    eta_s: np.ndarray  # (2, J) [rad]
+    omega: np.ndarray  # (2, 1) [rad/s]
+    phase: np.ndarray  # (2, 1) [rad]
+
+    @classmethod
+    def of(cls, lateral: PlaneParams, dorsal: PlaneParams) -> "_PlanePair":
+        n_lat, n_dor = lateral.slots, dorsal.slots
+        planes = [lateral] * n_lat + [dorsal] * n_dor
+        planes = planes + planes
+        return cls(
+            lateral=lateral,
+            dorsal=dorsal,
+            s_rows=np.array([p.s for p in planes], dtype=float),
+            slope_rows=np.array([[p.slope] for p in planes], dtype=float),
+            eta_s=np.array([lateral.eta_s, dorsal.eta_s]),
+            omega=np.array([[lateral.omega], [dorsal.omega]]),
+            phase=np.array([[lateral.phase], [dorsal.phase]]),
+        )
+
+    def shapes(self, ids_lat: list, ids_dor: list, t: float) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        """((w_lat (slots_lat, J), w_dor (slots_dor, J)), (wave_lat (J,), wave_dor (J,))) at t."""
+        left_lat, right_lat = _edge_list(self.lateral, ids_lat, t)
+        left_dor, right_dor = _edge_list(self.dorsal, ids_dor, t)
+        edges = left_lat + left_dor + right_lat + right_dor
+        empty = [k for k, x in enumerate(edges) if x is None]
+        if empty:
+            edges = [0.0 if x is None else x for x in edges]
+        sig = win.sigmoid(self.slope_rows * (self.s_rows - np.array(edges)[:, None]))
+        if empty:
+            sig[empty] = 0.0  # empty slot: both edges' rows zero, so its weights are zero
+        n_lat, n = len(ids_lat), len(ids_lat) + len(ids_dor)
+        w_lat = sig[:n_lat] - sig[n : n + n_lat]
+        w_dor = sig[n_lat:n] - sig[n + n_lat :]
+        wave = np.sin(self.eta_s - self.omega * t + self.phase)
+        return (w_lat, w_dor), (wave[0], wave[1])

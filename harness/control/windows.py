@@ -32,14 +32,25 @@ EDGE_MARGIN_SLOPES = 5.0
 def sigmoid(x: np.ndarray) -> np.ndarray:
     # Stable for large |x|: exp of a non-positive number only.
     e = np.exp(-np.abs(x))
-    return np.where(x >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+    d = 1.0 + e
+    return np.where(x >= 0, 1.0 / d, e / d)
+
+
+def bump_weights(s: np.ndarray, edges: np.ndarray, slope: float) -> np.ndarray:
+    """Window weights from stacked edges: edges (2 n,) = (left_0 .. left_{n-1}, right_0 ..
+    right_{n-1}) [s-units], s (J,) -> w (n, J), one sigmoid evaluation for both edges of every
+    window. Edges may be +-inf (static end tiles), not NaN."""
+    sig = sigmoid(slope * (s[None, :] - edges[:, None]))
+    n = len(edges) // 2
+    return sig[:n] - sig[n:]
 
 
 def window_weights(s: np.ndarray, left: np.ndarray, right: np.ndarray, slope: float) -> np.ndarray:
-    """w[j, i] = sigmoid(m (s_i - left_j)) - sigmoid(m (s_i - right_j)); shape (windows, joints)."""
-    s = np.asarray(s, dtype=float)[None, :]
+    """w[j, i] = sigmoid(m (s_i - left_j)) - sigmoid(m (s_i - right_j)); shape (windows, joints).
+    NaN edges give NaN weights."""
+    s = np.asarray(s, dtype=float)
     with np.errstate(invalid="ignore"):
-        return sigmoid(slope * (s - left[:, None])) - sigmoid(slope * (s - right[:, None]))
+        return bump_weights(s, np.concatenate((left, right)), slope)
 
 
 def initial_window_count(length: float) -> int:

@@ -39,14 +39,21 @@ class TorqueSensor:
         return cls(noise_std=cfg.noise_std_nm, bias=bias, alpha=float(alpha), rng=rng, estimate=np.zeros(n_joints))
 
     def update(self, tau_motor: np.ndarray) -> np.ndarray:
-        """One reading of the motor torques (joints,) [N m] -> tau_ext (joints,) [N m]."""
-        reading = tau_motor
+        """One reading of the motor torques (joints,) [N m] -> tau_ext (joints,) [N m].
+
+        The returned array is the sensor's estimate, updated in place by the next reading."""
         if self.noise_std > 0:
-            reading = reading + self.rng.normal(0.0, self.noise_std, reading.shape)
-        raw = -reading + self.bias
+            raw = self.rng.normal(0.0, self.noise_std, np.shape(tau_motor))
+            np.add(tau_motor, raw, out=raw)  # the reading: tau_motor + noise
+            np.negative(raw, out=raw)
+        else:
+            raw = np.negative(tau_motor)
+        raw += self.bias  # raw = -reading + bias
         if not self.primed:
-            self.estimate = raw.copy()
+            self.estimate = raw
             self.primed = True
         else:
-            self.estimate += self.alpha * (raw - self.estimate)
+            raw -= self.estimate
+            raw *= self.alpha
+            self.estimate += raw  # estimate += alpha (raw - estimate)
         return self.estimate

@@ -10,13 +10,21 @@ Actuation: PyBullet's implicit position motor per joint (POSITION_CONTROL), one 
 - forces = the joint torque limit; positionGain / velocityGain from `ActuatorConfig`.
 
 The motor is solved inside the constraint solver, so it is stable at 240 Hz where an explicit
-PD torque loop on these light links diverges (NOTES section 4). Joint torques are read back as
+PD torque loop on these light links diverges. Joint torques are read back as
 `appliedJointMotorTorque` (see `sensing.py` for the sign convention).
+
+Per control step the trial reads the joints (one `getJointStates`) and the links (one
+`getLinkStates` for all links, with velocities) and sends one command. These run at every
+control step on 16 joints, where a numpy call costs more than its arithmetic: the PyBullet
+functions are bound to the client once (a `BulletClient` attribute lookup builds a new partial
+on every call), constant command lists are built once, and the link centres are computed on
+Python floats with the same operations as the quaternion rotation they replace.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +46,24 @@ class Snake:
     body_id: int
     joint_indices: list[int]
     link_offsets: np.ndarray  # (N+1, 3) link centre in its reported frame [m]
+    _api: dict = field(init=False, repr=False, compare=False)  # PyBullet calls bound to the client
+
+    def __post_init__(self) -> None:
+        c, n, act = self.client, len(self.joint_indices), self.cfg.actuator
+        offsets = np.asarray(self.link_offsets, dtype=float)
+        if offsets.shape != (n + 1, 3) or np.any(offsets[0] != 0.0) or np.any(offsets[1:, 1:] != 0.0):
+            raise ValueError("link_offsets: (joints + 1, 3), zero for the base, on each link frame's x axis")
+        self._api = {
+            "joint_states": c.getJointStates,
+            "link_states": c.getLinkStates,
+            "base_pose": c.getBasePositionAndOrientation,
+            "base_velocity": c.getBaseVelocity,
+            "send": c.setJointMotorControlArray,
+            "forces": [self.cfg.torque_limit_nm] * n,
+            "position_gains": [act.position_gain] * n,
+            "velocity_gains": [act.velocity_gain] * n,
+            "offsets_x": offsets[1:, 0].tolist(),  # (N,) link centre on its frame's x axis [m]
+        }
 
     @property
     def n_joints(self) -> int:
@@ -97,34 +123,37 @@ class Snake:
         """Send set-points (joints,) [rad]; returns the slew-limited set-points actually sent."""
         step = self.cfg.speed_limit_rad_s * dt
         limit = self.cfg.joint_limit_rad
-        sent = np.clip(previous + np.clip(target - previous, -step, step), -limit, limit)
-        n = self.n_joints
-        act = self.cfg.actuator
-        self.client.setJointMotorControlArray(
+        # sent = clip(previous + clip(target - previous, -step, step), -limit, limit), with
+        # np.clip's operations (maximum, then minimum) into one buffer
+        delta = np.subtract(target, previous)
+        np.maximum(delta, -step, out=delta)
+        np.minimum(delta, step, out=delta)
+        sent = np.add(previous, delta)
+        np.maximum(sent, -limit, out=sent)
+        np.minimum(sent, limit, out=sent)
+        api = self._api
+        api["send"](
             self.body_id,
             self.joint_indices,
             pybullet.POSITION_CONTROL,
             targetPositions=sent.tolist(),
             targetVelocities=((sent - previous) / dt).tolist(),
-            forces=[self.cfg.torque_limit_nm] * n,
-            positionGains=[act.position_gain] * n,
-            velocityGains=[act.velocity_gain] * n,
+            forces=api["forces"],
+            positionGains=api["position_gains"],
+            velocityGains=api["velocity_gains"],
         )
         return sent
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q [rad], qdot [rad/s], motor torque [N m]), each (joints,)."""
-        states = self.client.getJointStates(self.body_id, self.joint_indices)
-        q = np.fromiter((s[0] for s in states), float, len(states))
-        qd = np.fromiter((s[1] for s in states), float, len(states))
-        tau = np.fromiter((s[3] for s in states), float, len(states))
-        return q, qd, tau
+        q, qd, _, tau = zip(*self._api["joint_states"](self.body_id, self.joint_indices))
+        return np.array(q), np.array(qd), np.array(tau)
 
     def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
         """Link frame positions (N+1, 3) and orientations (N+1, 4), base first."""
-        c = self.client
-        pos, orn = c.getBasePositionAndOrientation(self.body_id)
-        states = c.getLinkStates(self.body_id, self.joint_indices, computeForwardKinematics=True)
+        api = self._api
+        pos, orn = api["base_pose"](self.body_id)
+        states = api["link_states"](self.body_id, self.joint_indices, computeForwardKinematics=True)
         positions = np.array([pos] + [s[4] for s in states])
         orientations = np.array([orn] + [s[5] for s in states])
         return positions, orientations
@@ -139,18 +168,35 @@ class Snake:
         return self.link_centres_world().mean(axis=0)
 
     def kinematics(self) -> tuple[np.ndarray, np.ndarray]:
-        """Link centres (N+1, 3) [m] and link centre-of-mass speeds (N+1,) [m/s], one query."""
-        c = self.client
-        pos, orn = c.getBasePositionAndOrientation(self.body_id)
-        base_v, _ = c.getBaseVelocity(self.body_id)
-        states = c.getLinkStates(
-            self.body_id, self.joint_indices, computeLinkVelocity=1, computeForwardKinematics=1
-        )
-        positions = np.array([pos] + [s[4] for s in states])
-        orientations = np.array([orn] + [s[5] for s in states])
-        velocities = np.array([base_v] + [s[6] for s in states])
-        centres = positions + _rotate(orientations, self.link_offsets)
-        return centres, np.linalg.norm(velocities, axis=1)
+        """Link centres (N+1, 3) [m] and link centre-of-mass speeds (N+1,) [m/s], one query.
+
+        The same values as `link_centres_world` and the norms of the links' velocities."""
+        api, body = self._api, self.body_id
+        pos, _ = api["base_pose"](body)
+        (vx, vy, vz), _ = api["base_velocity"](body)
+        states = api["link_states"](body, self.joint_indices, computeLinkVelocity=1, computeForwardKinematics=1)
+        centres = [*pos]  # the base is reported at its centre (offset 0)
+        speeds = [math.sqrt(vx * vx + vy * vy + vz * vz)]
+        sqrt = math.sqrt
+        for ox, state in zip(api["offsets_x"], states):
+            centres += _centre(state[4], state[5], ox)
+            vx, vy, vz = state[6]
+            speeds.append(sqrt(vx * vx + vy * vy + vz * vz))
+        return np.array(centres).reshape(-1, 3), np.array(speeds)
+
+
+def _centre(position: tuple, quaternion: tuple, ox: float) -> tuple[float, float, float]:
+    """position + rotate(quaternion, (ox, 0, 0)): `_rotate`'s operations with the zero
+    components of the offset dropped (each dropped term is an exact +-0), so the same values."""
+    a0, a1, a2, w = quaternion
+    t1 = 2.0 * (a2 * ox)
+    t2 = 2.0 * (0.0 - a1 * ox)
+    px, py, pz = position
+    return (
+        px + (ox + (a1 * t2 - a2 * t1)),
+        py + (w * t1 - a0 * t2),
+        pz + (w * t2 + a0 * t1),
+    )
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
