@@ -384,3 +384,24 @@ def test_render_trial_input_errors(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     with pytest.raises(HarnessError, match="config.resolved.yaml: missing resolved experiment config") as err:
         render_trial(trial_dir)
     assert "\n" not in str(err.value)
+
+
+def test_render_cli_uses_the_given_cache_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`harness render TRIAL --cache-dir DIR` builds the world from DIR, not the default cache."""
+    from harness.commands.cli import main
+    from harness.config.schema import RockPileWorld
+    from harness.worlds.cache import world_key
+
+    default, given = tmp_path / "default-cache", tmp_path / "given-cache"
+    monkeypatch.setenv("HARNESS_CACHE_DIR", str(default))
+    world = RockPileWorld(rocks=12, region_m=[0.8, 0.8], settle_time_cap_s=20.0)
+    cfg = ExperimentConfig(world=world)
+    trial_dir = _fake_experiment(tmp_path, cfg, world_seed=5)
+    recorded, _ = _record_trial(cfg, 5, trial_dir)
+    assert recorded["status"] == "ok"
+    key = world_key(world, 5)
+    assert (default / "worlds" / key).is_dir() and not given.exists()
+
+    assert main(["--cache-dir", str(given), "render", str(trial_dir), "--format", "png", "--out", str(tmp_path / "frames")]) == 0
+    assert (given / "worlds" / key / "recipe.json").is_file(), "the world was not built in --cache-dir"
+    assert (given / "urdf").is_dir()
