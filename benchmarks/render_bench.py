@@ -42,7 +42,7 @@ TARGET_GL_MS = 25.0
 def gl_worker(conn, cache_dir: str, threads: int, view, projection, positions, orientations) -> None:
     """Child process: set up one GLRenderer with `threads` llvmpipe threads, then time `n`
     frames per request until asked to stop (None)."""
-    from harness.batch.seeds import world_seed
+    from harness.core.seeds import world_seed
     from harness.config.load import load_experiment
     from harness.experiment.glrender import GLRenderer
     from harness.worlds import world_recipe
@@ -87,13 +87,13 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--cache-dir", type=Path, default=None, help="world cache (default: $HARNESS_CACHE_DIR)")
     args = parser.parse_args(argv)
 
-    from harness.batch.seeds import world_seed
+    from harness.core.seeds import world_seed
     from harness.config.load import load_experiment
-    from harness.outputs.render import FollowCamera, FrameRenderer
+    from harness.experiment.render import FollowCamera, FrameRenderer
     from harness.robot.snake import Snake
     from harness.robot.urdf import write_snake_urdf
     from harness.sim.scene import Pose, lay_snake
-    from harness.sim.physics import new_client
+    from harness.core.bullet import new_client
     from harness.worlds import build_world, default_cache_dir, world_recipe
 
     cache_dir = args.cache_dir or default_cache_dir()

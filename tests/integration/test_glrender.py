@@ -15,10 +15,10 @@ import pytest
 
 from harness.config.schema import CameraConfig, FlatWorld, PegArrayWorld, RockPileWorld, SnakeConfig
 from harness.experiment.glrender import BACKGROUND_RGB, GROUND_RGB, GLRenderer, RendererUnavailable, shade
-from harness.outputs.render import FollowCamera, FrameRenderer
+from harness.experiment.render import FollowCamera, FrameRenderer
 from harness.robot.snake import Snake
 from harness.robot.urdf import write_snake_urdf
-from harness.sim.physics import new_client
+from harness.core.bullet import new_client
 from harness.worlds import build_world, world_recipe
 from harness.worlds.build import GROUND_VISUAL_MARGIN_M
 
