@@ -19,4 +19,4 @@ trial:
   poses: 5
   repeats: 4
 video:
-  fps: 2.0        # a frame of the 3150-rock pile costs about 0.1 s with the CPU renderer
+  fps: 10.0       # the OpenGL renderer draws the 3150-rock pile in milliseconds (TinyRenderer: ~0.1 s a frame)

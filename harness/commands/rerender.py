@@ -14,11 +14,12 @@ from pydantic import ValidationError
 from harness.config.load import format_validation_error, load_experiment
 from harness.config.schema import CameraConfig, VideoConfig
 from harness.core.errors import HarnessError
-from harness.experiment.render import FollowCamera, smooth_targets
+from harness.experiment.render import FollowCamera, FrameSource, frame_source, smooth_targets
 from harness.experiment.video import RECORDS_FILE, RENDER_STEM, REQUIRED_RECORDS, _FrameSink, load_frame_records, video_path
 from harness.robot.snake import Snake
 from harness.sim.scene import build_scene
 from harness.worlds import default_cache_dir
+from harness.worlds.build import GROUND_VISUAL_MARGIN_M
 
 log = logging.getLogger(__name__)
 
@@ -81,6 +82,8 @@ def render_trial(
         settings["format"] = fmt
     if "fps" in rec:
         settings["fps"] = float(rec["fps"])
+    if "renderer" in rec:  # the recording's renderer, so that the same scene gives the same pixels
+        settings["renderer"] = str(rec["renderer"])
     try:
         video_cfg = VideoConfig.model_validate(settings)
     except ValidationError as exc:
@@ -89,8 +92,9 @@ def render_trial(
 
     scene = build_scene(cfg, world_seed, cache_dir if cache_dir is not None else default_cache_dir(), video=video_cfg)
     try:
+        source = frame_source(scene, video_cfg, cfg.world.extent_m + GROUND_VISUAL_MARGIN_M)
         return _render_records(
-            scene.client, rec, video_cfg, scene.renderer, controller, scene.snake, scene.world.obstacle_ids, out_path, trial_dir
+            scene.client, rec, video_cfg, source, controller, scene.snake, scene.world.obstacle_ids, out_path, trial_dir
         )
     finally:
         scene.client.disconnect()
@@ -100,7 +104,7 @@ def _render_records(
     client: Any,
     rec: dict[str, np.ndarray],
     video_cfg: VideoConfig,
-    renderer: str,
+    source: FrameSource,
     controller: str,
     snake: Snake,
     obstacle_ids: Sequence[int],
@@ -120,7 +124,7 @@ def _render_records(
             obstacle_poses.shape[1], len(obstacle_ids),
         )
         obstacle_poses = None
-    sink = _FrameSink(client, renderer, video_cfg, out_path, controller)
+    sink = _FrameSink(source, video_cfg, out_path, controller)
     for k in range(len(rec["t"])):
         if sink.error is not None:
             break

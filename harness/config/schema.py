@@ -362,7 +362,13 @@ class VideoConfig(Strict):
     height: int = Field(240, ge=16, le=2160, description="frame height [px]")
     fps: float = Field(10.0, gt=0, le=120, description="frames per simulated second [1/s]")
     format: Literal["mp4", "webm", "png"] = Field("mp4", description="mp4 (mp4v), webm (VP8) or png frames")
-    renderer: Literal["tiny", "egl"] = Field("tiny", description="CPU TinyRenderer or the EGL plugin")
+    renderer: Literal["auto", "gl", "tiny", "egl"] = Field(
+        "auto",
+        description="auto: the OpenGL renderer when a headless EGL context can be made (a GPU if there is one, "
+        "else Mesa's software rasterizer), else TinyRenderer; gl: the OpenGL renderer (TinyRenderer, with a "
+        "warning, when no context can be made); tiny: PyBullet's CPU TinyRenderer; egl: PyBullet's EGL plugin. "
+        "The renderer used is recorded in trial.json",
+    )
     overlay: bool = Field(True, description="draw time, controller, window modes and displacement")
     camera: CameraConfig = Field(default_factory=CameraConfig, description="camera")
 

@@ -6,7 +6,8 @@ Pieces, each usable without the others:
   the EGL plugin draws only bodies created after it is loaded).
 - `FollowCamera` low-pass filters the robot's geometric centre in simulated time and turns the
   filtered target (or a fixed overview point) into view and projection matrices.
-- `FrameRenderer` calls `getCameraImage` into a preallocated BGR buffer (OpenCV's channel order).
+- `FrameRenderer` calls `getCameraImage` into a preallocated BGR buffer (OpenCV's channel order);
+  `GLFrames` draws with the OpenGL renderer instead; `frame_source` picks one (`video.renderer`).
 - `draw_overlay` writes the trial's time, controller, displacement and window modes on a frame.
 
 Image conventions: frames are (height, width, 3) uint8 BGR arrays, as OpenCV writes them.
@@ -17,16 +18,20 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Protocol, Sequence
 
 import cv2
 import numpy as np
-from harness.core.bullet import pybullet, renderer_flag
 
-from harness.config.schema import CameraConfig
+from harness.config.schema import CameraConfig, VideoConfig
+from harness.core.bullet import RENDERER_TINY, pybullet, renderer_flag
 from harness.core.names import MODE_NC, MODE_NDC, MODE_PDC
+from harness.experiment.glrender import GLRenderer, RendererUnavailable
 
 log = logging.getLogger(__name__)
+
+RENDERER_AUTO = "auto"
+RENDERER_GL = "gl"
 
 
 NEAR_PLANE_M = 0.02
@@ -121,12 +126,24 @@ class FollowCamera:
         )
 
 
+class FrameSource(Protocol):
+    """What draws a video's frames: `render(view, projection, out)` -> (height, width, 3) BGR
+    uint8, with PyBullet's 16-float column-major matrices; `name` is recorded with the video."""
+
+    name: str
+
+    def render(self, view: Sequence[float], projection: Sequence[float], out: np.ndarray | None = None) -> np.ndarray: ...
+
+    def close(self) -> None: ...
+
+
 class FrameRenderer:
     """`getCameraImage` of width x height [px] into a reused BGR buffer (no per-frame allocation
     on our side; PyBullet returns its own fresh RGBA array). The segmentation mask is skipped."""
 
     def __init__(self, client: Any, renderer: str, width: int, height: int) -> None:
         self._client = client
+        self.name = renderer
         self._flag = renderer_flag(renderer)
         self.width, self.height = int(width), int(height)
         self.frame = np.zeros((self.height, self.width, 3), dtype=np.uint8)
@@ -145,6 +162,46 @@ class FrameRenderer:
         rgba = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)
         cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGR, dst=frame)
         return frame
+
+    def close(self) -> None:
+        """Nothing to release: the client belongs to the caller."""
+
+
+class GLFrames:
+    """The OpenGL renderer (`harness.experiment.glrender`) as a frame source: the static world
+    was uploaded once; each frame draws the snake's links at their current poses."""
+
+    name = RENDERER_GL
+
+    def __init__(self, gl: Any, snake: Any) -> None:
+        self._gl, self._snake = gl, snake
+
+    def render(self, view: Sequence[float], projection: Sequence[float], out: np.ndarray | None = None) -> np.ndarray:
+        positions, orientations = self._snake.link_poses()
+        return self._gl.render(view, projection, positions, orientations, out=out)
+
+    def close(self) -> None:
+        self._gl.close()
+
+
+def frame_source(scene: Any, cfg: VideoConfig, ground_half_size_m: float, threads: int | None = None) -> FrameSource:
+    """The frame source `cfg.renderer` asks for, for a built scene (client, world, snake, and
+    the PyBullet renderer `prepare_renderer` chose). "auto" and "gl" try the OpenGL renderer
+    and fall back to PyBullet's when no EGL context can be made (a warning for "gl")."""
+    if cfg.renderer in (RENDERER_AUTO, RENDERER_GL):
+        try:
+            gl = GLRenderer(cfg.width, cfg.height, threads=threads)
+        except RendererUnavailable as exc:
+            (log.warning if cfg.renderer == RENDERER_GL else log.info)("OpenGL renderer unavailable (%s); using TinyRenderer", exc)
+        else:
+            try:
+                gl.set_world(scene.world.recipe, ground_half_size_m)
+                gl.set_snake(scene.snake.cfg)
+            except BaseException:
+                gl.close()
+                raise
+            return GLFrames(gl, scene.snake)
+    return FrameRenderer(scene.client, scene.renderer or RENDERER_TINY, cfg.width, cfg.height)
 
 
 @dataclass(frozen=True)

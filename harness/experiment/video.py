@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import logging
+import multiprocessing as mp
 import math
 import queue
 import threading
@@ -41,7 +42,8 @@ import numpy as np
 from harness.config.schema import VideoConfig
 from harness.core.atomic import atomic_write_npz
 from harness.core.errors import HarnessError
-from harness.experiment.render import FollowCamera, FrameRenderer, draw_overlay
+from harness.experiment.render import FollowCamera, FrameRenderer, FrameSource, draw_overlay, frame_source
+from harness.worlds.build import GROUND_VISUAL_MARGIN_M
 from harness.robot.snake import Snake
 
 log = logging.getLogger(__name__)
@@ -253,8 +255,8 @@ class BackgroundWriter:
 class _FrameSink:
     """Render + overlay + encode (on the encoder thread), with failures latched, never raised."""
 
-    def __init__(self, client: Any, renderer: str, cfg: VideoConfig, path: Path, controller: str) -> None:
-        self.renderer = renderer
+    def __init__(self, source: FrameSource | None, cfg: VideoConfig, path: Path, controller: str) -> None:
+        self.renderer = source.name if source is not None else None
         self.cfg = cfg
         self.path = path
         self.controller = controller
@@ -263,9 +265,10 @@ class _FrameSink:
         self.seconds = 0.0
         self._encoded = 0
         self._writer: BackgroundWriter | None = None
-        self._frame_renderer: FrameRenderer | None = None
+        self._frame_renderer = source
         try:
-            self._frame_renderer = FrameRenderer(client, renderer, cfg.width, cfg.height)
+            if source is None:
+                raise RuntimeError("no frame source")
             writer = open_frame_writer(path, cfg.format, cfg.fps, cfg.width, cfg.height)
             self._writer = BackgroundWriter(writer, cfg.width, cfg.height)
         except Exception as exc:  # noqa: BLE001 - reported by result(), never raised
@@ -320,6 +323,12 @@ class _FrameSink:
                 self.fail(exc)
             self._encoded = self._writer.frames
             self._writer = None
+        if self._frame_renderer is not None:
+            try:
+                self._frame_renderer.close()
+            except Exception as exc:  # noqa: BLE001
+                self.fail(exc)
+            self._frame_renderer = None
         exists = self.path.exists() and self._encoded > 0
         return {
             "status": "ok" if self.error is None else "failed",
@@ -388,7 +397,8 @@ class VideoRecorder:
 
     client: the trial's BulletClient; cfg: the video settings; trial_dir: where `video.<ext>`
     and `frames.npz` go; renderer: the value `prepare_renderer` returned; controller: name shown
-    in the overlay; overview_target: (x, y, z) [m] the overview camera looks at.
+    in the overlay; overview_target: (x, y, z) [m] the overview camera looks at; source: what
+    draws the frames (default: PyBullet's `renderer` on `client`).
     """
 
     def __init__(
@@ -399,6 +409,7 @@ class VideoRecorder:
         renderer: str,
         controller: str,
         overview_target: Sequence[float] = (0.0, 0.0, 0.0),
+        source: FrameSource | None = None,
     ) -> None:
         self._client = client
         self.cfg = cfg
@@ -415,7 +426,13 @@ class VideoRecorder:
             self.trial_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             log.warning("cannot create %s: %s", self.trial_dir, exc)
-        self._sink = _FrameSink(client, renderer, cfg, video_path(self.trial_dir, VIDEO_STEM, cfg.format), controller)
+        if source is None:
+            try:
+                source = FrameRenderer(client, renderer, cfg.width, cfg.height)
+            except Exception as exc:  # noqa: BLE001 - the sink reports the missing source
+                log.warning("cannot render with %r: %s", renderer, exc)
+        self._sink = _FrameSink(source, cfg, video_path(self.trial_dir, VIDEO_STEM, cfg.format), controller)
+        self.renderer = self._sink.renderer or renderer
 
     @property
     def frames(self) -> int:
@@ -553,7 +570,17 @@ class VideoObserver:
         self._recorder: VideoRecorder | None = None
 
     def start(self, scene: Any, controller: str) -> None:
-        self._recorder = VideoRecorder(scene.client, self.video, self.trial_dir, scene.renderer, controller, self.overview_target)
+        source = None
+        try:
+            # llvmpipe rasterizes on one thread in a batch worker (the cores are shared), on all in
+            # a lone process.
+            threads = None if mp.current_process().name == "MainProcess" else 1
+            source = frame_source(scene, self.video, scene.world.config.extent_m + GROUND_VISUAL_MARGIN_M, threads)
+        except Exception as exc:  # noqa: BLE001 - the recorder falls back to PyBullet's renderer
+            log.warning("video renderer set-up failed (%s); using PyBullet's", exc)
+        self._recorder = VideoRecorder(
+            scene.client, self.video, self.trial_dir, scene.renderer, controller, self.overview_target, source=source
+        )
 
     def due(self, t: float) -> bool:
         return self._recorder is not None and self._recorder.due(t)

@@ -405,3 +405,36 @@ def test_render_cli_uses_the_given_cache_dir(tmp_path: Path, monkeypatch: pytest
     assert main(["--cache-dir", str(given), "render", str(trial_dir), "--format", "png", "--out", str(tmp_path / "frames")]) == 0
     assert (given / "worlds" / key / "recipe.json").is_file(), "the world was not built in --cache-dir"
     assert (given / "urdf").is_dir()
+
+
+@pytest.mark.parametrize("available", [True, False], ids=["gl", "fallback"])
+def test_auto_renderer_is_chosen_and_recorded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, available: bool) -> None:
+    """video.renderer=auto draws with the OpenGL renderer when an EGL context can be made and
+    falls back to TinyRenderer otherwise; the renderer used is what the trial records."""
+    import os
+
+    from harness.core.seeds import trial_seeds
+    from harness.experiment import render as render_module
+    from harness.experiment.glrender import RendererUnavailable
+    from harness.experiment.video import VideoObserver
+    from harness.sim.trial import run_trial
+
+    if not available:
+        def unavailable(*args, **kwargs):
+            raise RendererUnavailable("no EGL here (test)")
+
+        monkeypatch.setattr(render_module, "GLRenderer", unavailable)
+    elif os.environ.get("CI") != "true":
+        try:
+            render_module.GLRenderer(16, 16).close()
+        except RendererUnavailable as exc:
+            pytest.skip(f"no EGL context on this machine: {exc}")
+    monkeypatch.setenv("HARNESS_CACHE_DIR", str(tmp_path / "cache"))
+    cfg = ExperimentConfig(world=FlatWorld(), video=VideoConfig(enabled=True, fps=5.0, renderer="auto"))
+    observer = VideoObserver(cfg.video, tmp_path / "trial")
+    result = run_trial(cfg, "NC", 0, trial_seeds(cfg.seed, None, 0, 0), (0.0, 0.0), tmp_path / "cache", observer=observer, duration_s=1.0)
+    assert result.video["status"] == "ok", result.video
+    assert result.video["renderer"] == ("gl" if available else "tiny")
+    assert result.video["frames"] == expected_frames(1.0, 5.0)
+    with np.load(tmp_path / "trial" / RECORDS_FILE) as records:
+        assert str(records["renderer"]) == result.video["renderer"]
