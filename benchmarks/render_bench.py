@@ -2,7 +2,7 @@
 renderer (`harness.experiment.glrender`, moderngl on a headless EGL context).
 
     python benchmarks/render_bench.py                      # 30 frames per round, 3 rounds
-    python benchmarks/render_bench.py --frames 60 --rounds 5 --threads 1 2
+    python benchmarks/render_bench.py --frames 60 --rounds 5 --threads 0 1 2
     python benchmarks/render_bench.py --cache-dir /tmp/gl-cache   # reuse a built world
 
 Scene: the pile of `configs/rock_pile.yaml` (3150 rocks; its first build settles for several
@@ -15,8 +15,10 @@ OpenGL = `Snake.link_poses()` + `GLRenderer.render` (snake upload, draw, read-ba
 llvmpipe thread count runs in its own process (Mesa reads `LP_NUM_THREADS` once per process),
 which loads the recipe from the cache and uploads the pile once before timing. Rounds rotate
 through the renderers so that load from other processes spreads over all of them; the figure
-is the median frame time over all rounds, after warm-up frames. The 1-minute load average is
-printed with every round: compare figures only between runs under similar load.
+is the median frame time over all rounds, after warm-up frames. "CPU ms" is the process's CPU
+time per frame (llvmpipe's threads included), the cost on an otherwise idle core; with other
+jobs on the cores, wall time exceeds it. The 1-minute load average is printed with every round:
+compare figures only between runs under similar load.
 """
 
 from __future__ import annotations
@@ -61,13 +63,14 @@ def gl_worker(conn, cache_dir: str, threads: int, view, projection, positions, o
         n = conn.recv()
         if n is None:
             break
-        times = []
-        for k in range(WARMUP_FRAMES + n):
+        for _ in range(WARMUP_FRAMES):
+            renderer.render(view, projection, positions, orientations, out=frame)
+        times, cpu = [], time.process_time()
+        for _ in range(n):
             begin = time.perf_counter()
             renderer.render(view, projection, positions, orientations, out=frame)
-            if k >= WARMUP_FRAMES:
-                times.append(time.perf_counter() - begin)
-        conn.send(times)
+            times.append(time.perf_counter() - begin)
+        conn.send((times, (time.process_time() - cpu) / n))
     renderer.close()
     conn.close()
 
@@ -83,7 +86,7 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=30, help="timed frames per round and renderer")
     parser.add_argument("--rounds", type=int, default=3, help="rounds over all renderers")
-    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="llvmpipe thread counts to time")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="llvmpipe thread counts to time (0 = none)")
     parser.add_argument("--cache-dir", type=Path, default=None, help="world cache (default: $HARNESS_CACHE_DIR)")
     args = parser.parse_args(argv)
 
@@ -131,20 +134,26 @@ def main(argv: list[str]) -> int:
     names = ["tiny"] + [f"gl x{t}" for t in args.threads]
     times: dict[str, list[float]] = {name: [] for name in names}
     loads: dict[str, list[float]] = {name: [] for name in names}
+    cpus: dict[str, list[float]] = {name: [] for name in names}
     for r in range(args.rounds):
         order = names[r % len(names):] + names[: r % len(names)]
         for name in order:
             loads[name].append(os.getloadavg()[0])
             if name == "tiny":
-                for k in range(WARMUP_FRAMES + args.frames):
+                for _ in range(WARMUP_FRAMES):
+                    tiny.render(view, camera.projection)
+                cpu = time.process_time()
+                for _ in range(args.frames):
                     begin = time.perf_counter()
                     tiny.render(view, camera.projection)
-                    if k >= WARMUP_FRAMES:
-                        times[name].append(time.perf_counter() - begin)
+                    times[name].append(time.perf_counter() - begin)
+                cpus[name].append((time.process_time() - cpu) / args.frames)
             else:
                 conn = workers[int(name.split("x")[1])][0]
                 conn.send(args.frames)
-                times[name].extend(conn.recv())
+                round_times, round_cpu = conn.recv()
+                times[name].extend(round_times)
+                cpus[name].append(round_cpu)
         print(f"round {r + 1}/{args.rounds}: {uptime()}", flush=True)
     for conn, process in workers.values():
         conn.send(None)
@@ -154,12 +163,13 @@ def main(argv: list[str]) -> int:
     print()
     print(f"320x240 frame, default pile ({recipe.n_rocks} rocks, {sum(len(f) for f in recipe.rock_faces)} triangles), "
           f"{args.rounds} rounds x {args.frames} frames")
-    print(f"{'renderer':<10} {'median ms':>10} {'p10 ms':>8} {'p90 ms':>8} {'load 1-min':>11} {'upload s':>9}")
+    print(f"{'renderer':<10} {'median ms':>10} {'p10 ms':>8} {'p90 ms':>8} {'CPU ms':>7} {'load 1-min':>11} {'upload s':>9}")
     for name in names:
         ms = np.asarray(times[name]) * 1e3
         upload = "-" if name == "tiny" else f"{uploads[int(name.split('x')[1])]:.2f}"
         print(
             f"{name:<10} {statistics.median(ms):>10.1f} {np.percentile(ms, 10):>8.1f} {np.percentile(ms, 90):>8.1f} "
+            f"{1e3 * statistics.median(cpus[name]):>7.1f} "
             f"{statistics.median(loads[name]):>11.2f} {upload:>9}"
         )
     best = min(statistics.median(np.asarray(times[n]) * 1e3) for n in names[1:]) if len(names) > 1 else float("nan")
