@@ -44,21 +44,26 @@ def check_stability(
     step without moving the robot (its centroid moves < 1 mm then); a link launched away stays
     fast, so the test is speed over the limit for launch_window_s, or 4x the limit at once.
     """
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(centres))):
+    # One reduction per array (this runs at every control step): a NaN anywhere propagates into
+    # the maxima and the sum, which are then not finite.
+    qmax = float(np.abs(q).max())
+    fastest = float(np.abs(qd).max())
+    if not (math.isfinite(qmax) and math.isfinite(fastest) and math.isfinite(float(centres.sum()))):
         return "NaN in the robot's state"
-    beyond = float(np.max(np.abs(q))) - cfg.snake.joint_limit_rad
+    beyond = qmax - cfg.snake.joint_limit_rad
     if beyond > JOINT_LIMIT_TOLERANCE_RAD:
         return f"joint through its limit by {beyond:.2f} rad (> {JOINT_LIMIT_TOLERANCE_RAD} rad)"
-    fastest = float(np.max(np.abs(qd)))
     if fastest >= JOINT_SPEED_FAILURE:
         return f"joint speed at PyBullet's clamp ({fastest:.1f} rad/s)"
-    top = float(np.max(speeds))
+    top = float(speeds.max())
     limit = cfg.trial.max_link_speed_m_s
     if top > LAUNCH_HARD_FACTOR * limit:
         return f"link launched at {top:.2f} m/s (> {LAUNCH_HARD_FACTOR:g} x trial.max_link_speed_m_s = {limit})"
     if top > limit and fast_for_s >= cfg.trial.launch_window_s - 1e-9:
         return f"link launched: above trial.max_link_speed_m_s = {limit} m/s for {fast_for_s:.2f} s"
-    if float(np.max(np.linalg.norm(centres[:, :2], axis=1))) > cfg.world.extent_m or float(np.min(centres[:, 2])) < -1.0:
+    xy = centres[:, :2]
+    farthest = math.sqrt(float((xy * xy).sum(axis=1).max()))
+    if farthest > cfg.world.extent_m or float(centres[:, 2].min()) < -1.0:
         return f"robot out of the world (beyond world.extent_m = {cfg.world.extent_m} m)"
     return None
 

@@ -20,6 +20,7 @@ import numpy as np
 from harness.config.schema import ExperimentConfig
 from harness.control import compliance as law
 from harness.control.build import controller_params
+from harness.core.names import EMPTY_SLOT
 from harness.core.seeds import TrialSeeds
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
@@ -167,15 +168,16 @@ def _control_loop(
         ts.q[k] = q
         ts.tau_ext[k] = tau_ext
         ts.setpoint[k] = sent
-        ts.max_link_speed[k] = speeds.max()
+        top_speed = speeds.max()
+        ts.max_link_speed[k] = top_speed
         for series, name in planes:
             ps = getattr(state, name)
             series.amp[k] = ps.amp
             series.amp_rate[k] = ps.amp_rate
             series.absition[k] = ps.absition
-            series.mode[k] = np.where(ps.window_id >= 0, ps.mode, -1)
+            series.mode[k] = ps.mode  # empty slots are marked -1 after the loop
             series.window_id[k] = ps.window_id
-        fast_steps = fast_steps + 1 if speeds.max() > speed_limit else 0
+        fast_steps = fast_steps + 1 if top_speed > speed_limit else 0
         problem = check_stability(q, qd, centres, speeds, cfg, fast_steps * dt)
         if problem is None and time.perf_counter() - wall0 > limit:
             problem = f"time limit: wall clock beyond trial.wall_time_limit_s = {limit} s"
@@ -186,7 +188,7 @@ def _control_loop(
             observer.capture(
                 StepView(
                     t, snake, centroid, float(np.linalg.norm(centroid[:2] - start_centroid[:2])),
-                    ts.lateral.mode[k], ts.dorsal.mode[k], scene.world.obstacle_ids, moving,
+                    _slot_modes(state.lateral), _slot_modes(state.dorsal), scene.world.obstacle_ids, moving,
                 )
             )  # fmt: skip
         if progress is not None and k % progress_every == 0:
@@ -197,4 +199,12 @@ def _control_loop(
         sent = snake.command(theta, sent, dt)
         for _ in range(substeps):
             client.stepSimulation()
-    return status, reason, ts.truncated(k + 1)
+    ts = ts.truncated(k + 1)
+    for series in (ts.lateral, ts.dorsal):
+        series.mode[series.window_id < 0] = EMPTY_SLOT
+    return status, reason, ts
+
+
+def _slot_modes(plane: law.PlaneState) -> np.ndarray:
+    """Mode code per window slot, EMPTY_SLOT where no window is."""
+    return np.where(plane.window_id >= 0, plane.mode, EMPTY_SLOT).astype(np.int8)
