@@ -361,7 +361,11 @@ class VideoConfig(Strict):
     width: int = Field(320, ge=16, le=3840, description="frame width [px]")
     height: int = Field(240, ge=16, le=2160, description="frame height [px]")
     fps: float = Field(10.0, gt=0, le=120, description="frames per simulated second [1/s]")
-    format: Literal["mp4", "webm", "png"] = Field("mp4", description="mp4 (mp4v), webm (VP8) or png frames")
+    format: Literal["webm", "mp4", "png"] = Field(
+        "webm",
+        description="webm (VP8: plays in browsers and the report; about 15 ms a 320x240 frame, on the "
+        "encoder thread), mp4 (mp4v: desktop players only, not browsers; under 1 ms) or png frames (a folder)",
+    )
     renderer: Literal["tiny", "egl"] = Field("tiny", description="CPU TinyRenderer or the EGL plugin")
     overlay: bool = Field(True, description="draw time, controller, window modes and displacement")
     camera: CameraConfig = Field(default_factory=CameraConfig, description="camera")

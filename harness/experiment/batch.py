@@ -5,7 +5,7 @@ Layout of a run folder (results/<experiment>/ or --out):
     config.resolved.yaml      every field explicit; `harness run` accepts it as is
     manifest.json             git commit, versions, host, times, counts, calibration
     trials.csv, summary.csv, summary.md, fig5_velocity.png
-    trials/<trial_id>/trial.json, timeseries.npz, absition.png, video.mp4, frames.npz
+    trials/<trial_id>/trial.json, timeseries.npz, absition.png, video.webm, frames.npz
 
 Every file is written atomically. A trial whose `trial.json` exists with the same config hash
 is finished and skipped on a rerun (resume); `--fresh` deletes the old trials first. Workers are
@@ -80,15 +80,19 @@ def execute_trial(cfg: ExperimentConfig, spec: TrialSpec, trial_dir: Path, offse
     }
     trial_dir.mkdir(parents=True, exist_ok=True)
     wall0 = time.perf_counter()
+    observer = None
     try:
-        observer = None
         if spec.video:
             centre = cfg.world.start_region.center_m
             observer = VideoObserver(cfg.video, trial_dir, overview_target=(centre[0], centre[1], 0.0))
         result = run_trial(
             cfg, spec.controller, spec.pose, seeds, (offsets["lateral"], offsets["dorsal"]), cache_dir, observer=observer
         )
-    except Exception as exc:  # a crashed trial is recorded, the batch goes on
+    except BaseException as exc:
+        if observer is not None:  # an unfinished video leaves no file under its final name
+            observer.discard()
+        if not isinstance(exc, Exception):  # Ctrl-C, SystemExit: stop the batch
+            raise
         record.update(
             status="failed",
             reason=f"exception: {exc.__class__.__name__}: {exc}",

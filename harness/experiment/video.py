@@ -1,8 +1,12 @@
 """Video of a trial: frame schedule, streaming encoders, the in-trial recorder, and re-rendering.
 
 - `FrameSchedule`: frame k is due at simulated time t >= k / fps, the first at t = 0.
-- `open_frame_writer`: streams BGR frames to `mp4` (fourcc mp4v), `webm` (VP8) or `png` (a folder
-  of numbered frames), one frame at a time; nothing holds the whole video in memory.
+- `open_frame_writer`: streams BGR frames to `webm` (VP8, plays in browsers), `mp4` (fourcc
+  mp4v, plays in desktop players, not in browsers) or `png` (a folder of numbered frames), one
+  frame at a time; nothing holds the whole video in memory. A writer writes under a temporary
+  name in the same folder (`.video.partial.webm`, `.video.partial/`) and moves it onto the final
+  name only in `close`; a writer dropped unclosed (Ctrl-C, a crash) removes its temporary file, so
+  a final name never holds half a video.
 - `BackgroundWriter`: runs a writer on one worker thread (OpenCV releases the GIL while it
   encodes), so encoding overlaps the simulation instead of adding to the frame's cost.
 - `VideoRecorder`: used by the trial loop. Each `capture` renders, draws the overlay, queues the
@@ -28,7 +32,9 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import queue
+import shutil
 import threading
 import time
 import weakref
@@ -104,6 +110,8 @@ class FrameWriter(Protocol):
 
     def close(self) -> None: ...
 
+    def discard(self) -> None: ...
+
 
 def _make_dir(path: Path) -> None:
     try:
@@ -112,17 +120,55 @@ def _make_dir(path: Path) -> None:
         raise VideoError(f"{path}: cannot create the video folder ({exc.__class__.__name__}: {exc})") from exc
 
 
+PARTIAL_TAG = ".partial"
+"""Marks a video being written: `video.webm` is written as `.video.partial.webm` (the last suffix
+still names the container, which is how OpenCV picks it), the png folder `video` as
+`.video.partial`."""
+
+
+def partial_path(path: Path) -> Path:
+    """The temporary name a writer uses for `path` until `close`, in the same folder."""
+    return path.with_name(f".{path.stem}{PARTIAL_TAG}{path.suffix}")
+
+
+def _discard(path: Path) -> None:
+    """Remove a temporary video file or folder (a writer dropped unclosed)."""
+    if path.is_dir():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
+def _publish(partial: Path, path: Path) -> None:
+    """Move a finished temporary file or folder onto its final name (a folder replaces a folder)."""
+    if partial.is_dir() and path.is_dir():
+        shutil.rmtree(path)
+    os.replace(partial, path)
+
+
 class CvVideoWriter:
-    """Streams (height, width, 3) BGR uint8 frames to an OpenCV VideoWriter."""
+    """Streams (height, width, 3) BGR uint8 frames to an OpenCV VideoWriter.
+
+    Writes to `partial_path(path)`; `close` finalises the container and moves it onto `path`
+    (only when at least one frame was written). Dropped unclosed, the temporary file is removed.
+    """
 
     def __init__(self, path: Path, fourcc: str, fps: float, width: int, height: int) -> None:
         self.path = path
         self.frames = 0
         self._size = (int(width), int(height))
         _make_dir(path.parent)
-        self._writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*fourcc), float(fps), self._size)
+        if path.is_dir():
+            raise VideoError(
+                f"{path}: OpenCV cannot open a {fourcc!r} encoder at {width}x{height} "
+                f"(a folder has the video's name)"
+            )
+        self._partial = partial_path(path)
+        self._writer = cv2.VideoWriter(str(self._partial), cv2.VideoWriter.fourcc(*fourcc), float(fps), self._size)
+        self._unpublished = weakref.finalize(self, _discard, self._partial)
         if not self._writer.isOpened():
             self._writer.release()
+            self._unpublished()
             raise VideoError(
                 f"{path}: OpenCV cannot open a {fourcc!r} encoder at {width}x{height} "
                 f"(this OpenCV build lacks the codec, or the folder is not writable)"
@@ -138,26 +184,60 @@ class CvVideoWriter:
         self.frames += 1
 
     def close(self) -> None:
+        """Finalise the container and move it onto `path` (idempotent)."""
+        if not self._unpublished.alive:
+            return
         self._writer.release()
+        if self.frames == 0:
+            self._unpublished()
+            return
+        try:
+            _publish(self._partial, self.path)
+        except OSError as exc:
+            self._unpublished()
+            raise VideoError(f"{self.path}: cannot move the finished video into place ({exc})") from exc
+        self._unpublished.detach()
+
+    def discard(self) -> None:
+        """Stop without publishing: the temporary file is removed, `path` is left untouched."""
+        if self._unpublished.alive:
+            self._writer.release()
+            self._unpublished()
 
 
 class PngFolderWriter:
-    """Writes frame k as `<folder>/frame_<k:06d>.png`."""
+    """Writes frame k as `<folder>/frame_<k:06d>.png`, into `partial_path(folder)` until `close`
+    renames it (replacing an older folder). Dropped unclosed, the temporary folder is removed."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
         self.frames = 0
-        _make_dir(path)
+        self._partial = partial_path(path)
+        _discard(self._partial)
+        _make_dir(self._partial)
+        self._unpublished = weakref.finalize(self, _discard, self._partial)
         self._params = [cv2.IMWRITE_PNG_COMPRESSION, PNG_COMPRESSION]
 
     def write(self, frame: np.ndarray) -> None:
-        name = self.path / f"frame_{self.frames:06d}.png"
+        name = self._partial / f"frame_{self.frames:06d}.png"
         if not cv2.imwrite(str(name), frame, self._params):
             raise VideoError(f"{name}: cv2.imwrite failed")
         self.frames += 1
 
     def close(self) -> None:
-        return None
+        """Move the folder onto `path` (idempotent)."""
+        if not self._unpublished.alive:
+            return
+        try:
+            _publish(self._partial, self.path)
+        except OSError as exc:
+            self._unpublished()
+            raise VideoError(f"{self.path}: cannot move the finished frames into place ({exc})") from exc
+        self._unpublished.detach()
+
+    def discard(self) -> None:
+        """Stop without publishing: the temporary folder is removed, `path` is left untouched."""
+        self._unpublished()
 
 
 def video_path(directory: Path, stem: str, fmt: str) -> Path:
@@ -168,7 +248,7 @@ def video_path(directory: Path, stem: str, fmt: str) -> Path:
 
 
 def open_frame_writer(path: Path, fmt: str, fps: float, width: int, height: int) -> FrameWriter:
-    """A streaming writer for `fmt` ("mp4", "webm", "png") at fps [1/s], width x height [px]."""
+    """A streaming writer for `fmt` ("webm", "mp4", "png") at fps [1/s], width x height [px]."""
     if fmt == "png":
         return PngFolderWriter(path)
     if fmt in FORMAT_FOURCC:
@@ -248,6 +328,13 @@ class BackgroundWriter:
             self._writer.close()
         self._raise_pending()
 
+    def discard(self) -> None:
+        """Stop the thread and drop the video (nothing under the final name); no-op after close."""
+        if self._stop.alive:
+            self._stop()
+            self._thread.join()
+            self._writer.discard()
+
 
 # ----------------------------------------------------------------------------- frame sink ---
 class _FrameSink:
@@ -310,6 +397,12 @@ class _FrameSink:
             return
         self.submitted += 1
         self.seconds += time.perf_counter() - start
+
+    def discard(self) -> None:
+        """Drop the unfinished video (the trial was interrupted)."""
+        if self._writer is not None:
+            self._writer.discard()
+            self._writer = None
 
     def result(self, base: Path) -> dict:
         """Finalise the encoder (once); the summary dict of `VideoRecorder.close`."""
@@ -521,8 +614,8 @@ class VideoRecorder:
     def close(self) -> dict:
         """Write `frames.npz`, finalise the video and return its summary (idempotent, never raises).
 
-        {"status": "ok" | "failed", "file": video name relative to trial_dir (a partial video
-        if it failed after some frames) or None, "frames": frames encoded, "error": reason or
+        {"status": "ok" | "failed", "file": video name relative to trial_dir (the frames
+        encoded before a failure, as a complete file) or None, "frames": frames encoded, "error": reason or
         None, "renderer": renderer used, "ms_per_frame": mean wall time a frame costs the trial's
         thread (render + overlay + hand-over; encoding runs on the worker thread) [ms],
         "records": "frames.npz" or None if it could not be written}.
@@ -539,6 +632,11 @@ class VideoRecorder:
                 log.warning("cannot write %s: %s", self.trial_dir / RECORDS_FILE, exc)
         self._result = {**self._sink.result(self.trial_dir), "records": records}
         return self._result
+
+    def discard(self) -> None:
+        """The trial was interrupted: stop encoding and leave no video (a no-op after close)."""
+        if self._result is None:
+            self._sink.discard()
 
 
 class VideoObserver:
@@ -566,6 +664,11 @@ class VideoObserver:
 
     def close(self) -> dict | None:
         return self._recorder.close() if self._recorder is not None else None
+
+    def discard(self) -> None:
+        """Drop an unfinished video (the trial raised or was interrupted); no-op after close."""
+        if self._recorder is not None:
+            self._recorder.discard()
 
 
 def load_frame_records(path: Path) -> dict[str, np.ndarray]:

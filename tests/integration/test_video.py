@@ -116,7 +116,7 @@ def scene(tmp_path: Path):
 
 
 # ---------------------------------------------------------------------------------- recording ---
-def test_mp4_recording_decodes_with_the_expected_frames(scene, tmp_path: Path) -> None:
+def test_default_webm_recording_decodes_with_the_expected_frames(scene, tmp_path: Path) -> None:
     client, renderer, snake, _ = scene
     cfg = VideoConfig()
     trial_dir = tmp_path / "trial"
@@ -124,12 +124,12 @@ def test_mp4_recording_decodes_with_the_expected_frames(scene, tmp_path: Path) -
     _run(client, snake, rec)
     result = rec.close()
     assert result["status"] == "ok", result
-    assert result["error"] is None and result["renderer"] == "tiny" and result["file"] == "video.mp4"
+    assert result["error"] is None and result["renderer"] == "tiny" and result["file"] == "video.webm"
     n = expected_frames(DURATION_S, cfg.fps)
     assert abs(result["frames"] - (DURATION_S * cfg.fps + 1)) <= 1 and result["frames"] == n
     assert result["ms_per_frame"] > 0
 
-    frames = _decode(trial_dir / "video.mp4")
+    frames = _decode(trial_dir / "video.webm")
     assert abs(len(frames) - n) <= 1
     assert all(f.shape == (cfg.height, cfg.width, 3) for f in frames)
     assert min(float(f.std()) for f in frames) > 10.0
@@ -181,8 +181,8 @@ def test_frame_records_hold_what_re_rendering_needs(scene, tmp_path: Path) -> No
     assert not list((tmp_path / "trial").glob("*.tmp"))
 
 
-@pytest.mark.parametrize("fmt", ["webm", "png"])
-def test_webm_and_png_formats(scene, tmp_path: Path, fmt: str) -> None:
+@pytest.mark.parametrize("fmt", ["mp4", "png"])
+def test_mp4_and_png_formats(scene, tmp_path: Path, fmt: str) -> None:
     client, renderer, snake, _ = scene
     cfg = VideoConfig(format=fmt)
     trial_dir = tmp_path / "trial"
@@ -190,7 +190,7 @@ def test_webm_and_png_formats(scene, tmp_path: Path, fmt: str) -> None:
     _run(client, snake, rec)
     result = rec.close()
     assert result["status"] == "ok", result
-    expected_name = "video.webm" if fmt == "webm" else "video"
+    expected_name = "video.mp4" if fmt == "mp4" else "video"
     assert result["file"] == expected_name
     frames = _decode(trial_dir / expected_name)
     assert abs(len(frames) - expected_frames(DURATION_S, cfg.fps)) <= 1
@@ -208,8 +208,8 @@ def test_overview_camera_looks_at_the_given_point(scene, tmp_path: Path) -> None
         rec.capture(0.0, snake, snake.centroid(), 0.0, LATERAL, DORSAL)
         results[name] = rec.close()
         assert results[name]["status"] == "ok"
-    follow = _decode(tmp_path / "follow" / "video.mp4")[0]
-    overview = _decode(tmp_path / "overview" / "video.mp4")[0]
+    follow = _decode(tmp_path / "follow" / "video.webm")[0]
+    overview = _decode(tmp_path / "overview" / "video.webm")[0]
     # Seen from farther away, the snake covers fewer pixels.
     assert 0 < _orange_pixels(overview).sum() < 0.5 * _orange_pixels(follow).sum()
 
@@ -241,19 +241,19 @@ def test_renderer_failure_is_reported_not_raised(
     assert len([r for r in caplog.records if r.levelno == logging.WARNING]) == 1
     data = load_frame_records(trial_dir / RECORDS_FILE)
     assert len(data["t"]) == expected_frames(DURATION_S, 10.0)  # poses still recorded
-    assert len(_decode(trial_dir / "video.mp4")) == 4  # the partial video is finalised
+    assert len(_decode(trial_dir / "video.webm")) == 4  # the frames before the failure, as a complete file
     assert rec.close() is result
 
 
 def test_encoder_that_cannot_open_is_reported(scene, tmp_path: Path) -> None:
     client, renderer, snake, _ = scene
     trial_dir = tmp_path / "trial"
-    (trial_dir / "video.mp4").mkdir(parents=True)  # a folder where the file should go
+    (trial_dir / "video.webm").mkdir(parents=True)  # a folder where the file should go
     rec = VideoRecorder(client, VideoConfig(), trial_dir, renderer, "DS")
     _run(client, snake, rec, duration_s=0.5)
     result = rec.close()
     assert result["status"] == "failed" and result["file"] is None and result["frames"] == 0
-    assert "cannot open a 'mp4v' encoder" in result["error"]
+    assert "cannot open a 'VP80' encoder" in result["error"]
     assert (trial_dir / RECORDS_FILE).exists()
 
 
@@ -275,7 +275,7 @@ def test_egl_on_a_fresh_client_renders_or_falls_back(tmp_path: Path) -> None:
         rec.capture(0.0, snake, snake.centroid(), 0.0, LATERAL, DORSAL)
         result = rec.close()
         assert result["status"] == "ok" and result["renderer"] == renderer
-        frame = _decode(tmp_path / "trial" / "video.mp4")[0]
+        frame = _decode(tmp_path / "trial" / "video.webm")[0]
         assert frame.std() > 10.0 and _orange_pixels(frame).sum() > 100
     finally:
         client.disconnect()
@@ -334,8 +334,8 @@ def test_render_trial_reproduces_the_recording(tmp_path: Path, monkeypatch: pyte
 
     result = render_trial(trial_dir)
     assert result["status"] == "ok", result
-    assert result["file"] == "render.mp4" and result["frames"] == original["frames"]
-    first, again = _decode(trial_dir / "video.mp4"), _decode(trial_dir / "render.mp4")
+    assert result["file"] == "render.webm" and result["frames"] == original["frames"]
+    first, again = _decode(trial_dir / "video.webm"), _decode(trial_dir / "render.webm")
     assert len(again) == len(first)
     assert _mean_abs_diff(first, again) < 0.05  # identical scene and camera: (nearly) identical pixels
 
@@ -361,7 +361,7 @@ def test_render_trial_restores_recorded_obstacle_poses(tmp_path: Path, monkeypat
     assert original["status"] == "ok" and len(obstacles) > 1
     result = render_trial(trial_dir)
     assert result["status"] == "ok" and result["frames"] == original["frames"]
-    first, again = _decode(trial_dir / "video.mp4"), _decode(trial_dir / "render.mp4")
+    first, again = _decode(trial_dir / "video.webm"), _decode(trial_dir / "render.webm")
     assert _mean_abs_diff(first, again) < 0.05  # identical scene and camera: (nearly) identical pixels
 
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import gc
 import math
+import threading
 from pathlib import Path
 
 import cv2
@@ -24,6 +26,7 @@ from harness.experiment.video import (
     VideoError,
     expected_frames,
     open_frame_writer,
+    partial_path,
     video_path,
 )
 
@@ -195,6 +198,73 @@ def test_background_writer_reports_worker_errors(tmp_path: Path) -> None:
             writer.submit(writer.acquire())
         writer.close()
     assert writer.frames == 2
+
+
+@pytest.mark.parametrize("fmt", ["webm", "mp4", "png"])
+def test_video_appears_under_its_name_only_when_closed(tmp_path: Path, fmt: str) -> None:
+    path = video_path(tmp_path, "video", fmt)
+    writer = open_frame_writer(path, fmt, 10.0, W, H)
+    for k in range(6):
+        writer.write(_synthetic(k))
+    assert not path.exists() and partial_path(path).exists()
+    writer.close()
+    writer.close()  # idempotent
+    assert path.exists() and not partial_path(path).exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]
+    frames = sorted(path.glob("*.png")) if fmt == "png" else _decode(path)
+    assert len(frames) == 6
+
+
+def test_partial_name_keeps_the_container_suffix(tmp_path: Path) -> None:
+    assert partial_path(tmp_path / "video.webm").name == ".video.partial.webm"
+    assert partial_path(tmp_path / "video").name == ".video.partial"
+
+
+@pytest.mark.parametrize("fmt", ["webm", "png"])
+def test_interrupted_writer_leaves_no_video(tmp_path: Path, fmt: str) -> None:
+    """Ctrl-C mid-video: the writer is dropped unclosed; neither the final nor the temporary name remains."""
+    path = video_path(tmp_path, "video", fmt)
+
+    def record() -> None:
+        writer = BackgroundWriter(open_frame_writer(path, fmt, 10.0, W, H), W, H)
+        for k in range(8):
+            buffer = writer.acquire()
+            buffer[...] = _synthetic(k)
+            writer.submit(buffer)
+            if k == 4:
+                raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        record()
+    gc.collect()
+    for _ in range(200):  # the encoder thread drops the writer once it has drained its queue
+        if not partial_path(path).exists():
+            break
+        threading.Event().wait(0.01)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_discarded_writer_keeps_the_previous_video(tmp_path: Path) -> None:
+    path = video_path(tmp_path, "video", "webm")
+    first = open_frame_writer(path, "webm", 10.0, W, H)
+    for k in range(3):
+        first.write(_synthetic(k))
+    first.close()
+    again = BackgroundWriter(open_frame_writer(path, "webm", 10.0, W, H), W, H)
+    for k in range(5):
+        buffer = again.acquire()
+        buffer[...] = _synthetic(k)
+        again.submit(buffer)
+    again.discard()
+    again.close()  # nothing left to publish
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["video.webm"]
+    assert len(_decode(path)) == 3
+
+
+def test_no_frames_no_file(tmp_path: Path) -> None:
+    path = video_path(tmp_path, "video", "webm")
+    open_frame_writer(path, "webm", 10.0, W, H).close()
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_atomic_npz_leaves_no_temp_file(tmp_path: Path) -> None:
