@@ -1,4 +1,4 @@
-"""The `harness` command: run, validate, preview, render, table, calibrate.
+"""The `harness` command: run, validate, preview, render, table, report, calibrate.
 
 User errors print one line, `harness: FILE: FIELD: problem`, and exit 2, without a traceback
 (`--debug` shows one). A batch with failed trials exits 1.
@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import webbrowser
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -36,6 +37,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--fresh", action="store_true", help="delete this experiment's finished trials and start over")
     run.add_argument("--retry-failed", action="store_true", help="rerun trials recorded as failed")
     run.add_argument("--no-trial-plots", action="store_true", help="skip the per-trial absition plots")
+    run.add_argument("--no-report", action="store_true", help="do not write the HTML report (DIR/report/index.html) at the end")
 
     val = sub.add_parser("validate", help="check configs and print the resolved config", description="Load and check configs; exit 0 if all are valid, 2 otherwise.")
     val.add_argument("configs", type=Path, nargs="+", help="experiment or world YAML files")
@@ -59,6 +61,10 @@ def _parser() -> argparse.ArgumentParser:
     tab = sub.add_parser("table", help="regenerate and print the summary of a results folder", description="Rebuild trials.csv (from trial records, when present), summary.csv/.md and the Fig. 5 plot.")
     tab.add_argument("results", type=Path, help="a results folder")
     tab.add_argument("--no-plot", action="store_true", help="do not redraw the Fig. 5 plot")
+
+    rep = sub.add_parser("report", help="write the HTML report of a results or sweep folder", description="Write DIR/report/index.html (and a page per trial; for a sweep, each point's report too): static files, relative links.")
+    rep.add_argument("results", type=Path, help="a results folder (harness run) or a sweep folder")
+    rep.add_argument("--open", action="store_true", help="open the report in a web browser")
 
     cal = sub.add_parser("calibrate", help="measure (and cache) the absition friction offsets", description="Run NC on flat ground and print the friction offsets per plane.")
     cal.add_argument("config", type=Path, help="experiment YAML")
@@ -104,10 +110,15 @@ def cmd_run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise HarnessError(f"--workers: must be >= 1 (got {args.workers})")
     out = args.out if args.out is not None else Path("results") / cfg.name
-    return run_batch(
+    code = run_batch(
         cfg, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
         retry_failed=args.retry_failed, cache_dir=_cache_dir(args), plots=not args.no_trial_plots,
     )  # fmt: skip
+    if not args.no_report:
+        from harness.experiment.report import write_report  # heavy: matplotlib, the world builders
+
+        print(f"report: {write_report(out, _cache_dir(args))}")
+    return code
 
 
 def cmd_preview(args) -> int:
@@ -156,6 +167,16 @@ def cmd_table(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from harness.experiment.report import write_report  # heavy: matplotlib, the world builders
+
+    index = write_report(args.results, _cache_dir(args))
+    if args.open:
+        webbrowser.open(index.resolve().as_uri())  # without a browser or display it does nothing
+    print(f"report: {index}")
+    return 0
+
+
 def cmd_calibrate(args) -> int:
     from harness.sim.calibration import friction_offsets  # heavy: PyBullet
 
@@ -174,6 +195,7 @@ COMMANDS = {
     "preview": cmd_preview,
     "render": cmd_render,
     "table": cmd_table,
+    "report": cmd_report,
     "calibrate": cmd_calibrate,
 }
 

@@ -16,7 +16,8 @@ from harness.sim.timeseries import TrialSeries
 MODE_COLOURS = {MODE_PDC: "#2ca02c", MODE_NDC: "#d62728"}  # PDC green, NDC red (NC unshaded)
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -25,7 +26,8 @@ def _pyplot():
     return plt
 
 
-def _save(fig, path: Path) -> None:
+def save_png(fig, path: Path) -> None:
+    """Write the figure as a PNG, atomically."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)
     atomic_write_bytes(path, buffer.getvalue())
@@ -34,7 +36,7 @@ def _save(fig, path: Path) -> None:
 def velocity_plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
     """Paper Fig. 5: per controller, a black bar per pose (mean of its repeats) and a red bar for
     the mean over all trials with the standard deviation as error bar."""
-    plt = _pyplot()
+    plt = pyplot()
     poses = summary["poses"]
     names = list(summary["controllers"])
     fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(names) * (len(poses) + 1) / 6, 3.4))
@@ -52,7 +54,7 @@ def velocity_plot(rows: list[dict], summary: dict, path: Path, title: str) -> No
     ax.set_title(f"{title}: black = mean per pose, red = all trials (+- std)", fontsize=9)
     ax.axhline(0, color="grey", lw=0.5)
     fig.tight_layout()
-    _save(fig, path)
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -69,7 +71,7 @@ def _shade_modes(ax, t: np.ndarray, mode: np.ndarray) -> None:
 
 def absition_plot(ts: TrialSeries, cfg, controller: str, path: Path, title: str = "") -> None:
     """Paper Fig. 6: absition of each window (followed by id) in the dorsal and lateral plane."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     t = ts.t
     for ax, plane in zip(axes, ("dorsal", "lateral")):
@@ -91,5 +93,5 @@ def absition_plot(ts: TrialSeries, cfg, controller: str, path: Path, title: str 
     axes[-1].set_xlabel("time [s]")
     axes[0].set_title(f"{title} ({controller}); shaded: PDC green, NDC red; one colour per window", fontsize=9)
     fig.tight_layout()
-    _save(fig, path)
+    save_png(fig, path)
     plt.close(fig)
