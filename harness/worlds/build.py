@@ -25,7 +25,7 @@ from harness.worlds import cache
 from harness.worlds.bodies import add_ground, add_pegs, add_rock, add_static_rock_tiles
 from harness.worlds.files import write_obj
 from harness.worlds.pegs import sample_peg_positions
-from harness.worlds.pile import drop_poses, generate_rocks, settle_pile
+from harness.worlds.pile import ProgressCallback, drop_poses, generate_rocks, settle_pile
 from harness.worlds.recipe import RECIPE_FORMAT_VERSION, WorldRecipe, empty_pegs, empty_rocks
 
 logger = logging.getLogger(__name__)
@@ -65,21 +65,24 @@ def default_cache_dir() -> Path:
     return Path.home() / ".cache" / "harness"
 
 
-def world_recipe(cfg: WorldCfg, seed: int, cache_dir: Optional[Path]) -> tuple[WorldRecipe, dict]:
+def world_recipe(
+    cfg: WorldCfg, seed: int, cache_dir: Optional[Path], *, progress: Optional[ProgressCallback] = None
+) -> tuple[WorldRecipe, dict]:
     """The recipe of (cfg, seed), from `cache_dir` when a valid entry exists, else built (and
     stored when cache_dir is not None). `seed` is the world's effective seed; `cfg.seed` is not
-    read (the caller resolves it). Returns (recipe, info), info as in `World.info` minus
-    build_wall_s. Raises WorldBuildError for impossible worlds."""
+    read (the caller resolves it). progress: receives `SettleProgress` reports while a rock pile
+    settles (None = INFO log lines; see `settle_pile`). Returns (recipe, info), info as in
+    `World.info` minus build_wall_s. Raises WorldBuildError for impossible worlds."""
     start = time.perf_counter()
     key = cache.world_key(cfg, seed)
     if cache_dir is None:
-        recipe, settle_wall_s = _fresh_recipe(cfg, seed, key)
+        recipe, settle_wall_s = _fresh_recipe(cfg, seed, key, progress)
         return recipe, _info("off", cfg, recipe, settle_wall_s, start)
     with cache.build_lock(Path(cache_dir), key):
         entry = cache.load(Path(cache_dir), key)
         if entry is not None:
             return entry[0], _info("hit", cfg, entry[0], 0.0, start)
-        recipe, settle_wall_s = _fresh_recipe(cfg, seed, key)
+        recipe, settle_wall_s = _fresh_recipe(cfg, seed, key, progress)
         cache.store(Path(cache_dir), recipe, cfg.model_dump(mode="json"), settle_wall_s)
     return recipe, _info("miss", cfg, recipe, settle_wall_s, start)
 
@@ -153,7 +156,9 @@ def _add_rocks(client: bullet_client.BulletClient, recipe: WorldRecipe, visual_d
     ]
 
 
-def _fresh_recipe(cfg: WorldCfg, seed: int, key: str) -> tuple[WorldRecipe, float]:
+def _fresh_recipe(
+    cfg: WorldCfg, seed: int, key: str, progress: Optional[ProgressCallback]
+) -> tuple[WorldRecipe, float]:
     """(recipe built from scratch, settle wall time [s])."""
     base = {
         "format_version": RECIPE_FORMAT_VERSION,
@@ -162,7 +167,7 @@ def _fresh_recipe(cfg: WorldCfg, seed: int, key: str) -> tuple[WorldRecipe, floa
         "ground_friction": cfg.ground_friction,
     }
     if isinstance(cfg, RockPileWorld):
-        return _rock_pile_recipe(cfg, seed, base)
+        return _rock_pile_recipe(cfg, seed, base, progress)
     if isinstance(cfg, PegArrayWorld):
         positions = sample_peg_positions(cfg, np.random.default_rng(seed))
         pegs = {"peg_positions": positions, "peg_diameter_m": cfg.diameter_m, "peg_height_m": cfg.height_m}
@@ -178,11 +183,13 @@ def _fresh_recipe(cfg: WorldCfg, seed: int, key: str) -> tuple[WorldRecipe, floa
     raise TypeError(f"unknown world config {type(cfg).__name__}")
 
 
-def _rock_pile_recipe(cfg: RockPileWorld, seed: int, base: dict) -> tuple[WorldRecipe, float]:
+def _rock_pile_recipe(
+    cfg: RockPileWorld, seed: int, base: dict, progress: Optional[ProgressCallback]
+) -> tuple[WorldRecipe, float]:
     rng = np.random.default_rng(seed)
     rocks = generate_rocks(cfg, rng)
     positions, orientations = drop_poses(cfg, rocks.bounding_radii, rng)
-    pile = settle_pile(cfg, rocks, positions, orientations, seed)
+    pile = settle_pile(cfg, rocks, positions, orientations, seed, progress)
     kept = np.flatnonzero(pile.keep)
     recipe = WorldRecipe(
         kind="rock_pile",

@@ -1,7 +1,8 @@
 """World builders in PyBullet: determinism, settled and frozen piles, pegs, the recipe cache.
 
-Small piles (16 rocks) keep this fast; the default 60-rock pile is built once, by the default
-worlds test.
+Small piles (16 rocks) keep this fast; a 150-rock, 2 x 2 m pile (the default pile's rocks and
+layers, a little denser) checks the settled pile's shape, rest, contacts and determinism; the
+default 60-rock pile is built once, by the default worlds test.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ from harness.errors import WorldBuildError
 from harness.worlds import World, WorldRecipe, build_world, default_cache_dir, world_recipe
 from harness.worlds.bodies import add_rock
 from harness.worlds.cache import INDEX_NAME, entry_dir, world_key
+from harness.worlds.pile import SettleProgress
+from harness.worlds.pile_stats import pile_stats, rock_world_vertices
 
 pytestmark = pytest.mark.sim
 
@@ -33,7 +36,13 @@ PENETRATION_TOL_M = 0.005
 """Largest accepted overlap between two rocks, or a rock and the ground [m]."""
 LOOSE_CREEP_TOL_M = 0.01
 """Loose rocks rebuilt from a recipe may shift by millimetres while fresh contacts form [m]."""
+MEDIUM_RESEAT_TOL_M = 0.02
+"""How far a rock of the medium pile, rebuilt loose, may reseat while fresh contacts form [m]."""
+MEDIUM_PILE_SPEED_M_S = 0.01
+"""settle_speed_m_s of the medium pile (the default) [m/s]."""
 SMALL_PILE = dict(rocks=16, region_m=[0.8, 0.8], layers=2.0)
+MEDIUM_PILE = {"rocks": 150, "region_m": [2.0, 2.0], "radius_m": [0.06, 0.14], "layers": 2.0, "settle_time_cap_s": 60.0}
+"""The rock sizes and layers of worlds/rock_pile.yaml at 37.5 rocks per m^2 (28.6 there)."""
 
 
 def small_pile(**overrides) -> RockPileWorld:
@@ -53,6 +62,13 @@ def client():
 def pile_recipe() -> WorldRecipe:
     recipe, _ = world_recipe(small_pile(), seed=11, cache_dir=None)
     return recipe
+
+
+@pytest.fixture(scope="module")
+def medium_pile() -> tuple[WorldRecipe, list[SettleProgress]]:
+    reports: list[SettleProgress] = []
+    recipe, _ = world_recipe(RockPileWorld(**MEDIUM_PILE), seed=2, cache_dir=None, progress=reports.append)
+    return recipe, reports
 
 
 def _poses(sim, ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -101,6 +117,11 @@ def test_recipe_is_finite_and_well_formed(pile_recipe):
     assert len(np.unique(r.rock_colors[:, :3], axis=0)) == r.n_rocks
     assert np.all(r.rock_positions[:, 2] > 0)
     assert 0.5 <= r.settle_sim_s <= small_pile().settle_time_cap_s
+
+
+def test_same_seed_gives_bitwise_identical_medium_pile(medium_pile):
+    again, _ = world_recipe(RockPileWorld(**MEDIUM_PILE), seed=2, cache_dir=None)
+    assert again == medium_pile[0] and again.digest() == medium_pile[0].digest()
 
 
 # --------------------------------------------------------------------------- settled piles ---
@@ -172,6 +193,82 @@ def test_rocks_do_not_interpenetrate(client, pile_recipe):
     assert pair_gaps, "a settled pile has rocks touching each other"
     assert min(pair_gaps) >= -PENETRATION_TOL_M
     assert min(ground_gaps) >= -PENETRATION_TOL_M
+
+
+def test_medium_pile_does_not_interpenetrate(client, medium_pile):
+    recipe = medium_pile[0]
+    rocks = _individual_rocks(client, recipe)
+    ground = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
+    reach = np.array([np.max(np.linalg.norm(v, axis=1)) for v in recipe.rock_vertices])
+    near = [
+        (a, b)
+        for a, b in itertools.combinations(range(recipe.n_rocks), 2)
+        if np.linalg.norm(recipe.rock_positions[a] - recipe.rock_positions[b]) < reach[a] + reach[b] + 0.01
+    ]
+    pair_gaps = [point[8] for a, b in near for point in client.getClosestPoints(rocks[a], rocks[b], distance=0.01)]
+    ground_gaps = [point[8] for a in rocks for point in client.getClosestPoints(a, ground, 0.01)]
+    assert len(pair_gaps) > recipe.n_rocks, "a settled pile has most rocks touching others"
+    assert min(pair_gaps) >= -PENETRATION_TOL_M
+    assert min(ground_gaps) >= -PENETRATION_TOL_M
+
+
+def test_medium_pile_is_at_rest_when_rebuilt_loose(client, medium_pile):
+    recipe = medium_pile[0]
+    ids = [
+        add_rock(client, recipe.rock_vertices[i], recipe.rock_masses[i], recipe.rock_inertia[i],
+                 recipe.rock_positions[i], recipe.rock_orientations[i], recipe.obstacle_friction, static=False)
+        for i in range(recipe.n_rocks)
+    ]  # fmt: skip
+    client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
+    start, _ = _poses(client, ids)
+    _step(client, 0.5)
+    seated, _ = _poses(client, ids)
+    _step(client, 0.5)
+    end, _ = _poses(client, ids)
+    # Fresh contacts (no warm start) let a loaded rock reseat by about a centimetre (measured
+    # 11.4 mm at most, seed 2) within 0.5 s; over the next 0.5 s rocks move by millimetres at
+    # most (measured 2.3 mm).
+    assert np.max(np.linalg.norm(seated - start, axis=1)) < MEDIUM_RESEAT_TOL_M
+    assert np.max(np.linalg.norm(end - seated, axis=1)) < PENETRATION_TOL_M
+    speeds = [np.linalg.norm(client.getBaseVelocity(i)[0]) for i in ids]
+    assert max(speeds) < MEDIUM_PILE_SPEED_M_S
+
+
+def test_medium_pile_has_two_layers(medium_pile):
+    recipe = medium_pile[0]
+    world = rock_world_vertices(recipe)
+    bottoms = np.array([v[:, 2].min() for v in world])
+    tops = np.array([v[:, 2].max() for v in world])
+    stats = pile_stats(recipe, MEDIUM_PILE["region_m"])
+    # First layer: rocks on (or leaning to) the ground. Second layer: rocks lying on others, off
+    # the ground, their tops well above the first layer's (measured, seed 2: 8 of 150 rocks,
+    # median top 20.5 cm against 11.3 cm).
+    off_ground = bottoms > PENETRATION_TOL_M
+    assert off_ground.mean() > 0.02
+    assert np.median(tops[off_ground]) > 1.5 * np.median(tops[~off_ground])
+    assert stats.top_height_p90_m > 1.4 * stats.top_height_median_m
+    assert stats.rocks_per_m2 == pytest.approx(recipe.n_rocks / 4.0)
+    assert 0.3 < stats.ground_covered < 0.9
+
+
+def test_settling_reports_progress(medium_pile):
+    recipe, reports = medium_pile
+    assert reports, "a 150-rock pile settles for more than one report interval"
+    assert all(r.total == 150 and 0 <= r.at_rest <= r.total and r.phase in ("freezing", "verifying") for r in reports)
+    assert [r.elapsed_s for r in reports] == sorted(r.elapsed_s for r in reports)
+    assert all(r.eta_s is None or r.eta_s >= 0 for r in reports)
+    assert all(0 < r.sim_s <= recipe.settle_sim_s for r in reports)
+
+
+def test_settling_logs_progress_without_a_callback(monkeypatch, caplog):
+    from harness.worlds import pile
+
+    monkeypatch.setattr(pile, "PROGRESS_LOG_EVERY_S", 0.0)
+    with caplog.at_level(logging.INFO, logger="harness.worlds.pile"):
+        world_recipe(small_pile(), seed=11, cache_dir=None)
+    lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("settling rock pile")]
+    assert any("(freezing)" in line for line in lines) and any("(verifying)" in line for line in lines)
+    assert all(" of 16 rocks at rest" in line for line in lines)
 
 
 def test_rock_visuals_are_distinct_obj_files_and_ground_has_a_visual(client, tmp_path):

@@ -88,3 +88,31 @@ def test_random_quaternion_is_unit_and_matrix_is_a_rotation():
 def test_invalid_arguments_are_rejected(overrides):
     with pytest.raises(ValueError):
         _rock(0, **overrides)
+
+
+# ------------------------------------------------------------- rocks made in worker processes ---
+def _loose_rocks(monkeypatch, workers: int, mispredict: bool = False):
+    from harness.config.schema import RockPileWorld
+    from harness.worlds import pile
+
+    monkeypatch.setattr(pile, "ROCK_CHUNK", 8)
+    monkeypatch.setattr(pile, "PARALLEL_MIN_ROCKS", 0)
+    if mispredict:
+        # A prediction that is wrong after every chunk: every later chunk is remade from the true state.
+        skip = pile._skip_rock_draws
+        monkeypatch.setattr(pile, "_skip_rock_draws", lambda cfg, rng, count: (skip(cfg, rng, count), rng.uniform()))
+    rng = np.random.default_rng(5)
+    rocks = pile.generate_rocks(RockPileWorld(rocks=30, region_m=[1.0, 1.0]), rng, workers=workers)
+    return rocks, rng.bit_generator.state
+
+
+@pytest.mark.parametrize("workers, mispredict", [(2, False), (3, True)])
+def test_rocks_are_bitwise_the_same_for_any_number_of_workers(monkeypatch, workers, mispredict):
+    serial, serial_state = _loose_rocks(monkeypatch, 1)
+    parallel, parallel_state = _loose_rocks(monkeypatch, workers, mispredict)
+    assert parallel_state == serial_state, "the generator must end where the serial code leaves it"
+    assert len(parallel.vertices) == len(serial.vertices) == 30
+    for a, b in zip(serial.vertices + serial.faces, parallel.vertices + parallel.faces):
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    for name in ("masses", "inertia", "colors", "bounding_radii"):
+        assert getattr(serial, name).tobytes() == getattr(parallel, name).tobytes(), name
