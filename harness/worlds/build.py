@@ -25,6 +25,7 @@ from harness.core.paths import default_cache_dir  # noqa: F401 (part of this mod
 from harness.worlds import cache
 from harness.worlds.bodies import add_ground
 from harness.worlds.kind import kind_of
+from harness.worlds.pile import ProgressCallback
 from harness.worlds.recipe import RECIPE_FORMAT_VERSION, WorldRecipe
 
 logger = logging.getLogger(__name__)
@@ -53,21 +54,24 @@ class World:
     _visual_tmp: Optional[tempfile.TemporaryDirectory] = field(default=None, repr=False, compare=False)
 
 
-def world_recipe(cfg: WorldCfg, seed: int, cache_dir: Optional[Path]) -> tuple[WorldRecipe, dict]:
+def world_recipe(
+    cfg: WorldCfg, seed: int, cache_dir: Optional[Path], *, progress: Optional[ProgressCallback] = None
+) -> tuple[WorldRecipe, dict]:
     """The recipe of (cfg, seed), from `cache_dir` when a valid entry exists, else built (and
     stored when cache_dir is not None). `seed` is the world's effective seed; `cfg.seed` is not
-    read (the caller resolves it). Returns (recipe, info), info as in `World.info` minus
-    build_wall_s. Raises WorldBuildError for impossible worlds."""
+    read (the caller resolves it). progress: receives `SettleProgress` reports while a rock pile
+    settles (None = INFO log lines; see `settle_pile`). Returns (recipe, info), info as in
+    `World.info` minus build_wall_s. Raises WorldBuildError for impossible worlds."""
     start = time.perf_counter()
     key = cache.world_key(cfg, seed)
     if cache_dir is None:
-        recipe, settle_wall_s = _fresh_recipe(cfg, seed, key)
+        recipe, settle_wall_s = _fresh_recipe(cfg, seed, key, progress)
         return recipe, _info("off", cfg, recipe, settle_wall_s, start)
     with cache.build_lock(Path(cache_dir), key):
         entry = cache.load(Path(cache_dir), key)
         if entry is not None:
             return entry[0], _info("hit", cfg, entry[0], 0.0, start)
-        recipe, settle_wall_s = _fresh_recipe(cfg, seed, key)
+        recipe, settle_wall_s = _fresh_recipe(cfg, seed, key, progress)
         cache.store(Path(cache_dir), recipe, cfg.model_dump(mode="json"), settle_wall_s)
     return recipe, _info("miss", cfg, recipe, settle_wall_s, start)
 
@@ -96,7 +100,7 @@ def build_world(client: bullet_client.BulletClient, cfg: WorldCfg, seed: int, ca
     return World(cfg, seed, recipe, ground_id, obstacle_ids, info, visual_dir, visual_tmp)
 
 
-def _fresh_recipe(cfg: WorldCfg, seed: int, key: str) -> tuple[WorldRecipe, float]:
+def _fresh_recipe(cfg: WorldCfg, seed: int, key: str, progress: Optional[ProgressCallback] = None) -> tuple[WorldRecipe, float]:
     """(recipe built from scratch, settle wall time [s])."""
     base = {
         "format_version": RECIPE_FORMAT_VERSION,
@@ -104,7 +108,7 @@ def _fresh_recipe(cfg: WorldCfg, seed: int, key: str) -> tuple[WorldRecipe, floa
         "key": key,
         "ground_friction": cfg.ground_friction,
     }
-    return kind_of(cfg).recipe(cfg, seed, base)
+    return kind_of(cfg).recipe(cfg, seed, base, progress=progress)
 
 
 def _info(cache_state: str, cfg: WorldCfg, recipe: WorldRecipe, settle_wall_s: float, start: float) -> dict:

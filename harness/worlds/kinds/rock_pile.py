@@ -31,7 +31,7 @@ class RockPile(WorldKind):
         rng = np.random.default_rng(seed)
         rocks = generate_rocks(cfg, rng)
         positions, orientations = drop_poses(cfg, rocks.bounding_radii, rng)
-        pile = settle_pile(cfg, rocks, positions, orientations, seed)
+        pile = settle_pile(cfg, rocks, positions, orientations, seed, progress)
         kept = np.flatnonzero(pile.keep)
         recipe = WorldRecipe(
             kind=self.type,
