@@ -23,6 +23,7 @@ import dataclasses
 import datetime as dt
 import itertools
 import json
+import math
 import multiprocessing as mp
 import os
 import platform
@@ -47,8 +48,8 @@ from harness.core.seeds import TrialSeeds, trial_seeds, world_seed
 from harness.config.load import load_experiment
 from harness.config.schema import ExperimentConfig
 from harness.control.build import controller_params
-from harness.core.bullet import renderer_flag
-from harness.experiment.render import FollowCamera, FrameRenderer, draw_overlay
+from harness.experiment.render import FollowCamera, FrameRenderer, draw_overlay, frame_source
+from harness.worlds.build import GROUND_VISUAL_MARGIN_M
 from harness.experiment.video import VideoObserver, VideoRecorder
 from harness.sim import trial as trial_module
 from harness.sim.calibration import friction_offsets
@@ -68,6 +69,9 @@ TARGET_LOOP_RATIO = 1.10
 TARGET_FRAME_RATIO = 1.10
 TARGET_BATCH_SPEEDUP = 1.8
 TARGET_MEMORY_RATIO = 1.10
+TARGET_SETTLE_S = 120.0
+TARGET_FRAME_MS = 25.0
+TARGET_VIDEO_RTF = 0.40
 BUSY_CORES = 0.25
 """Other processes using more than this many cores make the figures unreliable (noted in the report)."""
 
@@ -123,6 +127,9 @@ class Context:
     cores: int
     pose: int = 0
     repeat: int = 0
+    world_build: dict = field(default_factory=dict)
+    overrides: tuple[str, ...] = ()
+    """The first world build of the run: cache state, wall time [s], load average at its start."""
 
     def seeds(self) -> TrialSeeds:
         return trial_seeds(self.cfg.seed, self.cfg.world.seed, self.pose, self.repeat)
@@ -467,8 +474,8 @@ def time_calls(call: Callable[[], Any], n: int) -> tuple[float, float]:
 
 def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
     cfg, video = ctx.cfg, ctx.cfg.video
-    say(f"[2] video frame: VideoRecorder.capture vs getCameraImage at {video.width}x{video.height}, {plan.runs} x {plan.frames} frames (load {load_average():.2f})")
-    scene = build_scene(cfg, ctx.seeds().world, ctx.cache_dir, video=True)
+    say(f"[2] video frame: OpenGL and TinyRenderer, VideoRecorder.capture at {video.width}x{video.height}, {plan.runs} x {plan.frames} frames (load {load_average():.2f})")
+    scene = build_scene(cfg, ctx.seeds().world, ctx.cache_dir, video=video)
     client, snake = scene.client, scene.snake
     out_dir = ctx.scratch()
     try:
@@ -478,19 +485,16 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
         overview = (centre[0], centre[1], 0.0)
         camera = FollowCamera(client, video.camera, video.width, video.height, overview)
         view, projection = camera.view(camera.follow(0.0, centroid)), camera.projection
-        flag = renderer_flag(scene.renderer)
-        frame_renderer = FrameRenderer(client, scene.renderer, video.width, video.height)
+        tiny = FrameRenderer(client, "tiny", video.width, video.height)
+        source = frame_source(scene, video, cfg.world.extent_m + GROUND_VISUAL_MARGIN_M)
         lat = np.zeros(3, dtype=np.int8)
         dor = np.zeros(3, dtype=np.int8)
-        recorder = VideoRecorder(client, video, out_dir, scene.renderer, CONTROLLER, overview_target=overview)
+        recorder = VideoRecorder(client, video, out_dir, scene.renderer, CONTROLLER, overview_target=overview, source=source)
         clock = itertools.count()
         calls: dict[str, Callable[[], Any]] = {
-            "bare": lambda: client.getCameraImage(
-                video.width, video.height, viewMatrix=view, projectionMatrix=projection, renderer=flag,
-                flags=pybullet.ER_NO_SEGMENTATION_MASK,
-            ),
-            "render": lambda: frame_renderer.render(view, projection),
-            "overlay": lambda: draw_overlay(frame_renderer.frame, 12.3, CONTROLLER, 0.45, lat, dor),
+            "bare": lambda: source.render(view, projection),
+            "tiny": lambda: tiny.render(view, projection),
+            "overlay": lambda: draw_overlay(tiny.frame, 12.3, CONTROLLER, 0.45, lat, dor),
             "capture": lambda: recorder.capture(
                 next(clock) / video.fps, snake, centroid, 0.45, lat, dor, scene.world.obstacle_ids, False
             ),
@@ -509,8 +513,8 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
     finally:
         client.disconnect()
         shutil.rmtree(out_dir, ignore_errors=True)
-    fig = FrameFigure(wall, cpu, scene.renderer or "tiny", video.width, video.height, len(scene.world.obstacle_ids))
-    say(f"    capture {fig.ms('capture'):.2f} ms, bare {fig.ms('bare'):.2f} ms, ratio {fig.ratio:.3f}")
+    fig = FrameFigure(wall, cpu, source.name, video.width, video.height, scene.world.recipe.n_rocks)
+    say(f"    {fig.renderer} {fig.ms('bare'):.2f} ms, TinyRenderer {fig.ms('tiny'):.2f} ms, capture {fig.ms('capture'):.2f} ms, ratio {fig.ratio:.3f}")
     return fig
 
 
@@ -580,7 +584,7 @@ def one_batch(ctx: Context, cfg: ExperimentConfig, workers: int) -> BatchRun:
 
 
 def figure_batch(ctx: Context, plan: Plan) -> BatchFigure:
-    cfg = load_experiment(CONFIG, plan.batch_overrides)
+    cfg = load_experiment(CONFIG, [*ctx.overrides, *plan.batch_overrides])
     trials = len(plan_trials(cfg, video=False))
     say(f"[3] batch throughput: {trials} trials ({', '.join(plan.batch_overrides)}), 1 vs {ctx.cores} workers, {plan.batch_runs} runs (load {load_average():.2f})")
     friction_offsets(cfg, ctx.cache_dir)  # the calibration is cached: warm it outside the timing
@@ -687,7 +691,7 @@ class MemoryFigure:
 
 
 def figure_memory(ctx: Context, plan: Plan) -> MemoryFigure:
-    cfg = load_experiment(CONFIG, plan.memory_overrides)
+    cfg = load_experiment(CONFIG, [*ctx.overrides, *plan.memory_overrides])
     specs = plan_trials(cfg, video=False)
     say(f"[4] worker memory: {len(specs)} trials ({', '.join(plan.memory_overrides)}), one long-lived process vs recycled every {RECYCLE_EVERY} (load {load_average():.2f})")
     series = []
@@ -847,9 +851,8 @@ def loop_dominant(fig: Figures) -> str:
 
 def frame_dominant(fig: FrameFigure) -> str:
     parts = {
-        "RGBA->BGR conversion in FrameRenderer": fig.ms("render") - fig.ms("bare"),
         "overlay drawing": fig.ms("overlay"),
-        "recorder bookkeeping (records, camera, queue)": fig.ms("capture") - fig.ms("render") - fig.ms("overlay"),
+        "recorder bookkeeping (records, camera, queue)": fig.ms("capture") - fig.ms("bare") - fig.ms("overlay"),
     }
     name, ms = max(parts.items(), key=lambda kv: kv[1])
     return f"{name}: {ms:.2f} ms of the {fig.ms('capture') - fig.ms('bare'):.2f} ms the capture adds to the bare render"
@@ -878,7 +881,7 @@ def summary_rows(f: Figures) -> list[Row]:
 
 def _rows(f: Figures) -> list[Row]:
     loop, frames, batch, mem, rtf = f.loop, f.frames, f.batch, f.memory, f.rtf
-    cores = f.ctx.cores
+    cores, build = f.ctx.cores, f.ctx.world_build
     harness_loop = f"{median([t.loop_s for t in loop.harness]):.3f} s"
     return [
         Row("1. trial loop, world build excluded (harness / raw serpenoid loop)", harness_loop,
@@ -889,8 +892,15 @@ def _rows(f: Figures) -> list[Row]:
             loop_dominant(f)),
         Row("1c. trial incl. world build (harness / raw serpenoid)", f"{median([t.total_s for t in loop.harness]):.3f} s",
             f"{median([t.total_s for t in loop.serpenoid]):.3f} s", loop.ratio(loop.serpenoid, include_build=True), "info"),
-        Row(f"2. video frame {frames.width}x{frames.height} (capture / bare getCameraImage)", f"{frames.ms('capture'):.2f} ms",
+        Row("0. first build of the default pile, empty cache (wall / 120 s)", f"{build.get('recipe_wall_s', math.nan):.1f} s",
+            "120 s", build.get("recipe_wall_s", math.nan) / TARGET_SETTLE_S, "<= 1.00",
+            f"cache {build.get('cache')}; load average {build.get('load', math.nan):.2f} as it started"),
+        Row(f"2. video frame {frames.width}x{frames.height} (recorder capture / bare {frames.renderer} draw)", f"{frames.ms('capture'):.2f} ms",
             f"{frames.ms('bare'):.2f} ms", frames.ratio, f"<= {TARGET_FRAME_RATIO:.2f}", frame_dominant(frames)),
+        Row(f"2b. {frames.renderer} frame of the {frames.rocks}-rock pile (ms / {TARGET_FRAME_MS:g} ms)", f"{frames.ms('bare'):.2f} ms",
+            f"{TARGET_FRAME_MS:g} ms", frames.ms("bare") / TARGET_FRAME_MS, "<= 1.00", "wall time per frame"),
+        Row("2c. TinyRenderer frame / OpenGL frame, same view", f"{frames.ms('tiny'):.2f} ms", f"{frames.ms('bare'):.2f} ms",
+            frames.ms("tiny") / frames.ms("bare"), "info"),
         Row(f"3. batch throughput ({cores} workers / 1 worker)", f"{batch.rate(cores):.1f} trials/min",
             f"{batch.rate(1):.1f} trials/min", batch.speedup(cores), f">= {TARGET_BATCH_SPEEDUP:.1f}", batch_dominant(batch, cores)),
         Row("4. peak RSS, recycled workers (last / first trial)", f"{mem.recycled.peak_mib(-1):.1f} MiB",
@@ -902,8 +912,8 @@ def _rows(f: Figures) -> list[Row]:
         Row("4c. peak RSS, one long-lived process (last / first trial)", f"{mem.long_lived.peak_mib(-1):.1f} MiB",
             f"{mem.long_lived.peak_mib(0):.1f} MiB", mem.long_lived.ratio, "info",
             f"the leak: {mem.long_lived.growth_mib_per_trial():.2f} MiB per trial"),
-        Row(f"5. real-time factor, {rtf.duration_s:g} s trial (no video / video)", f"{rtf.rtf(False):.2f}x",
-            f"{rtf.rtf(True):.2f}x", rtf.rtf(False) / rtf.rtf(True), "info",
+        Row(f"5. real-time factor, {rtf.duration_s:g} s trial, build included (video at {f.ctx.cfg.video.fps:g} fps / no video)",
+            f"{rtf.rtf(True):.2f}x", f"{rtf.rtf(False):.2f}x", rtf.rtf(True) / rtf.rtf(False), f">= {TARGET_VIDEO_RTF:.2f}",
             f"video costs {rtf.in_trial_ms_per_frame():.1f} ms per frame in the trial"),
     ]
 
@@ -975,9 +985,9 @@ def details(f: Figures) -> str:
     out.append(markdown_table(("kind", "s", "%"), [(k, f"{v:.3f}", f"{100 * v / prof.total_s:.1f}") for k, v in prof.groups.items()]))
     out.append("\n## 2. One video frame\n")
     out.append(
-        f"Renderer `{frames.renderer}`, {frames.width}x{frames.height}, the rock pile with the snake laid at the trial's pose, the camera "
-        f"the recorder uses. `bare` = one `getCameraImage` (same renderer, same view, `ER_NO_SEGMENTATION_MASK` as the harness passes); "
-        "`render` = `FrameRenderer.render` (bare + RGBA->BGR); `overlay` = `draw_overlay` alone; `capture` = `VideoRecorder.capture` "
+        f"Renderer `{frames.renderer}` (the config's `video.renderer`), {frames.width}x{frames.height}, the rock pile with the snake laid at "
+        "the trial's pose, the camera the recorder uses. `bare` = one draw of that renderer into a BGR frame; `tiny` = the same view with "
+        "TinyRenderer (`getCameraImage` + RGBA->BGR); `overlay` = `draw_overlay` alone; `capture` = `VideoRecorder.capture` "
         "(camera, records, render, overlay, hand-over to the encoder thread). CPU = process time over all threads (includes the encoder thread "
         f"for `capture`). Medians of {f.plan.runs} rounds of {f.plan.frames} frames.\n"
     )
@@ -1062,14 +1072,18 @@ def results_markdown(f: Figures, info: dict[str, str]) -> str:
 
 
 # ------------------------------------------------------------------------------- setup ---
-def prepare(cache_dir: Path, work_dir: Path) -> Context:
-    cfg = load_experiment(CONFIG)
+def prepare(cache_dir: Path, work_dir: Path, overrides: Sequence[str] = ()) -> Context:
+    cfg = load_experiment(CONFIG, list(overrides))
     say(f"setup: world recipe and calibration into {cache_dir}")
     start = time.perf_counter()
-    world_recipe(cfg.world, world_seed(cfg.seed, cfg.world.seed), cache_dir)
+    load = load_average()
+    _, info = world_recipe(cfg.world, world_seed(cfg.seed, cfg.world.seed), cache_dir)
+    world_s = time.perf_counter() - start
     offsets = friction_offsets(cfg, cache_dir)
-    say(f"    {time.perf_counter() - start:.1f} s")
-    return Context(cfg=cfg, cache_dir=cache_dir, work_dir=work_dir, offsets=offsets, cores=os.cpu_count() or 1)
+    say(f"    {time.perf_counter() - start:.1f} s (world {world_s:.1f} s, cache {info['cache']}, load {load:.2f})")
+    build = {"cache": info["cache"], "recipe_wall_s": world_s, "settle_wall_s": info["settle_wall_s"], "load": load, "rocks": info["rocks"]}
+    return Context(cfg=cfg, cache_dir=cache_dir, work_dir=work_dir, offsets=offsets, cores=os.cpu_count() or 1, world_build=build,
+                   overrides=tuple(overrides))
 
 
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
@@ -1077,12 +1091,14 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--quick", action="store_true", help="smaller sizes (fewer runs, shorter trials, 30 s RTF trial)")
     parser.add_argument("--cache-dir", type=Path, default=None, help="reuse this world/calibration cache (default: a fresh temporary one)")
     parser.add_argument("--results", type=Path, default=RESULTS, help=f"markdown output (default {RESULTS})")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a field of the default pile config (a smoke test on a small pile; the committed figures use none)")
     return parser.parse_args(argv)
 
 
-def run(plan: Plan, cache_dir: Path, work_dir: Path) -> Figures:
+def run(plan: Plan, cache_dir: Path, work_dir: Path, overrides: Sequence[str] = ()) -> Figures:
     start, load0 = time.perf_counter(), load_average()
-    ctx = prepare(cache_dir, work_dir)
+    ctx = prepare(cache_dir, work_dir, overrides)
     loads: dict[str, float] = {}
     steals: dict[str, float] = {}
 
@@ -1116,7 +1132,7 @@ def main(argv: Sequence[str]) -> int:
     work_dir = Path(tempfile.mkdtemp(prefix="harness-bench-"))
     cache_dir = args.cache_dir if args.cache_dir is not None else work_dir / "cache"
     try:
-        figures = run(plan, cache_dir, work_dir)
+        figures = run(plan, cache_dir, work_dir, args.overrides)
     finally:
         shutil.rmtree(work_dir, ignore_errors=True)
     info = machine()

@@ -6,7 +6,7 @@
 
 Per round, each in a freshly built identical scene (same world, snake, pose and settle):
 
-- harness: `harness.sim.trial.run_trial` as `harness.batch.runner.execute_trial` calls it (no
+- harness: `harness.sim.trial.run_trial` as `harness.experiment.batch.execute_trial` calls it (no
   video), `duration` s simulated, and the same call with a 0 s trial. The difference of the two
   (each without its scene build) is the loop of `duration / dt` control steps, without the scene
   build, laying, settle, scoring and disconnect. The first harness trial's logged set-points
@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.batch.seeds import TrialSeeds, trial_seeds
+from harness.core.seeds import TrialSeeds, trial_seeds
 from harness.config.load import load_experiment
 from harness.config.schema import ExperimentConfig
 from harness.control import compliance as law
@@ -47,7 +47,7 @@ from harness.control.build import controller_params
 from harness.robot.sensing import TorqueSensor
 from harness.sim import trial as trial_module
 from harness.sim.calibration import friction_offsets
-from harness.sim.quiet import pybullet
+from harness.core.bullet import pybullet
 from harness.sim.scene import Scene, build_scene, draw_pose, jitter_pose, lay_snake
 
 PARTS = ("joint_state", "kinematics", "sensor", "stability", "controller", "command", "physics")
@@ -114,7 +114,7 @@ def harness_trial(setup: Setup, duration_s: float) -> tuple[Clocks, trial_module
     try:
         start = Clocks.now()
         result = trial_module.run_trial(
-            setup.cfg, setup.controller, setup.pose, setup.seeds, setup.offsets, setup.cache_dir, video_dir=None, duration_s=duration_s
+            setup.cfg, setup.controller, setup.pose, setup.seeds, setup.offsets, setup.cache_dir, duration_s=duration_s
         )
         total = Clocks.now() - start
     finally:
@@ -237,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"config {args.config} {' '.join(args.overrides)}: {cfg.world.type}, controller {args.controller}, {args.duration:g} s (load {load_average():.2f})", flush=True)
 
     first_loop, result = harness_trial(setup, args.duration)
-    setpoints = result.timeseries["setpoint"]
+    setpoints = result.timeseries.setpoint
     steps = len(setpoints) - 1
     us = 1e6 / steps
     rounds: list[Round] = []
@@ -252,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
                 rnd.harness_loop = loop - harness_trial(setup, 0.0)[0]
             elif name == "raw":
                 rnd.raw_loop, rnd.raw_physics_cpu_s, q_final = raw_loop(setup, setpoints)
-                identical &= bool(np.array_equal(q_final, result.timeseries["q"][-1]))
+                identical &= bool(np.array_equal(q_final, result.timeseries.q[-1]))
             else:
                 rnd.parts_ns = parts_loop(setup, steps)
             rnd.load.append(load_average())

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from harness.worlds.pile_stats import convex_hull_2d, pile_stats
-from harness.worlds.recipe import WorldRecipe, empty_pegs
+from harness.worlds.recipe import WorldRecipe
 
 HALF_M = 0.1
 """Half side of the cube rocks [m]."""
@@ -34,7 +34,6 @@ def _cube_recipe(positions: list[list[float]], orientations: list[list[float]]) 
         rock_source_index=np.arange(n, dtype=np.int64),
         rock_static=True,
         settle_sim_s=1.0,
-        **empty_pegs(),
     )
 
 

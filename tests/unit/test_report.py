@@ -69,6 +69,8 @@ def _assert_links_resolve(page: Path) -> _Links:
     parsed = _parse(page)
     for link in parsed.links:
         parts = urlsplit(link)
+        if parts.scheme == "data":  # the empty favicon (spares the browser a request for /favicon.ico)
+            continue
         assert not parts.scheme and not link.startswith("/"), f"{page.name}: non-relative link {link}"
         target = (page.parent / unquote(parts.path)).resolve()
         assert target.exists(), f"{page}: broken link {link}"
