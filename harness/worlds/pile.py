@@ -15,9 +15,11 @@ sleeping disabled) that is disconnected afterwards, in two phases:
    costing collision work against other frozen rocks. Most rocks of a pile come to rest within
    about 2 s; the few that keep rocking then simulate alone.
 2. Verification: every rock is made dynamic again at the same settings (its contacts keep their
-   warm-started impulses) and the pile is stepped until every rock's linear speed has been below
-   settle_speed_m_s at every check for SETTLE_HOLD_S: the recorded poses are those of an
-   all-dynamic pile at rest. Contacts deeper than PENETRATION_TOL_M are an error.
+   warm-started impulses) and the pile is stepped; every rock must show a linear speed below
+   settle_speed_m_s at every check for SETTLE_HOLD_S while dynamic, and is frozen again once it
+   has (requiring the whole pile still at once kept all 3150 rocks of the default pile dynamic
+   for simulated seconds while a handful rocked at its edge). Contacts deeper than
+   PENETRATION_TOL_M are an error.
 
 The same PyBullet commands in the same order make this deterministic; the optional progress
 callback only reads the simulation.
@@ -488,8 +490,9 @@ def _step_until_still(
     reporter: _Reporter,
 ) -> int:
     """Make every rock dynamic again and step until every rock's linear speed has been below
-    settle_speed_m_s at every check for SETTLE_HOLD_S (and at least SETTLE_MIN_S has passed in
-    all); `steps` were already taken. Returns the steps taken in all [-]."""
+    settle_speed_m_s at every check for SETTLE_HOLD_S, each rock frozen again once it has (so a
+    few rocks still rocking at the pile's edge simulate alone, not the whole pile); `steps` were
+    already taken. Returns the steps taken in all [-]."""
     for i, body in enumerate(bodies):
         # For maximal-coordinate bodies PyBullet 3.2.7 zeroes the mass when localInertiaDiagonal is
         # changed without it, so the mass is passed again in the same call.
@@ -500,27 +503,35 @@ def _step_until_still(
             localInertiaDiagonal=[float(m) for m in rocks.inertia[i]],
             activationState=pybullet.ACTIVATION_STATE_DISABLE_SLEEPING,
         )
-    max_steps, min_steps, hold_checks = _step_limits(cfg)
+    max_steps, _, hold_checks = _step_limits(cfg)
+    frozen = np.zeros(len(bodies), dtype=bool)
+    still_checks = np.zeros(len(bodies), dtype=np.int64)
     top_speed = math.inf
-    still_checks = 0
     verify_start, tick = steps, time.perf_counter()
     while steps < max_steps:
         client.stepSimulation()
         steps += 1
-        if steps % SETTLE_CHECK_EVERY == 0:
-            speeds = np.array([np.linalg.norm(client.getBaseVelocity(b)[0]) for b in bodies])
-            top_speed = float(speeds.max())
-            still_checks = still_checks + 1 if top_speed < cfg.settle_speed_m_s else 0
-            if steps >= min_steps and still_checks >= hold_checks:
-                return steps
-            if reporter.due():
-                step_s = (time.perf_counter() - tick) / (steps - verify_start)
-                steps_left = max(min_steps - steps, (hold_checks - still_checks) * SETTLE_CHECK_EVERY)
-                reporter.verifying(int(np.sum(speeds < cfg.settle_speed_m_s)), steps, steps_left, step_s)
+        if steps % SETTLE_CHECK_EVERY:
+            continue
+        loose = np.flatnonzero(~frozen)
+        speeds = np.array([np.linalg.norm(client.getBaseVelocity(bodies[i])[0]) for i in loose])
+        top_speed = float(speeds.max())
+        still_checks[loose] = np.where(speeds < cfg.settle_speed_m_s, still_checks[loose] + 1, 0)
+        for i in loose[still_checks[loose] >= hold_checks]:
+            client.resetBaseVelocity(bodies[i], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+            client.changeDynamics(bodies[i], -1, mass=0.0, activationState=pybullet.ACTIVATION_STATE_SLEEP)
+            frozen[i] = True
+        if frozen.all():
+            return steps
+        if reporter.due():
+            step_s = (time.perf_counter() - tick) / (steps - verify_start)
+            steps_left = int((hold_checks - still_checks[~frozen].max()) * SETTLE_CHECK_EVERY)
+            reporter.verifying(int(frozen.sum()), steps, max(steps_left, 0), step_s)
     raise WorldBuildError(
         f"world.settle_time_cap_s: rock pile ({cfg.rocks} rocks, seed {seed}) not still after "
-        f"{cfg.settle_time_cap_s} s (every rock below settle_speed_m_s={cfg.settle_speed_m_s} for {SETTLE_HOLD_S} s; "
-        f"fastest rock at the last check {top_speed:.3g} m/s); raise the cap"
+        f"{cfg.settle_time_cap_s} s ({int((~frozen).sum())} rock(s) of the all-dynamic pile not yet below "
+        f"settle_speed_m_s={cfg.settle_speed_m_s} for {SETTLE_HOLD_S} s; fastest rock at the last check "
+        f"{top_speed:.3g} m/s); raise the cap"
     )
 
 
