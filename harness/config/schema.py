@@ -146,6 +146,43 @@ class PlaneConfig(Strict):
     friction_offset_rad: Optional[float] = Field(
         None, description="absition friction offset [rad]; null = calibrate on flat ground with NC"
     )
+    absition_scope: Literal["window", "region"] = Field(
+        "window",
+        description=(
+            "what one absition belongs to. Reads eq. 7, 'the summation of the difference between the "
+            "desired and the nominal shape parameter for the jth activation window over time', "
+            "against Figs. 2 and 6, which plot absitions of 'the head (window 1), mid-section "
+            "(window 2) and tail (window 3)' over 80 s. window: one per travelling window, 0 at its "
+            "birth ('When a new window is initiated at the head, it is set to the nominal amplitude'), "
+            "dropped with it, DS mode per window. region: one per fixed body region (the tiling of "
+            "the body into `windows` equal parts), never reset; it integrates the amplitude averaged "
+            "over the region; the DS mode is latched per region and each window is filtered by the "
+            "mode of the region holding its centre (harness/control/compliance.py)"
+        ),
+    )
+    directional_sense: Literal["amplitude", "curvature"] = Field(
+        "amplitude",
+        description=(
+            "what PDC and NDC filter. Reads 'we can either admit forces resulting in increases in "
+            "curvature, which we denote positive directional compliance, or admit forces resulting in "
+            "decreases in curvature' (section IV-B) against eqs. 8-9, which filter the sign of A_d'. "
+            "amplitude: PDC keeps A' >= 0, NDC keeps A' <= 0 (eqs. 8-9). curvature: PDC keeps A' "
+            "when sign(A) A' >= 0 (|A| may only grow), NDC when sign(A) A' < 0 (|A| may only shrink, "
+            "stopping at 0). The same while A > 0; they differ where A changes sign (dorsal, A0 = 0)"
+        ),
+    )
+    mode_nominal: Literal["a0", "threshold"] = Field(
+        "a0",
+        description=(
+            "what the absition integrates against while DS is in PDC or NDC. Reads 'When directional "
+            "compliance is enabled, these thresholds serve as new nominal amplitudes when calculating "
+            "the amplitude absition' (section IV-C). a0: always A0 (the thresholds, in rad s, are "
+            "not amplitudes; the mode lasts until the unchanged absition returns to zero). "
+            "threshold: the crossed threshold's number as an amplitude [rad] (lower in PDC, upper in "
+            "NDC; the paper writes them as 2 A0), so the absition runs back to zero and the episode "
+            "ends. NC, PDC and NDC controllers always use A0"
+        ),
+    )
 
     @model_validator(mode="after")
     def _check(self) -> "PlaneConfig":

@@ -43,6 +43,9 @@ def plane_params(
         friction_offset=friction_offset,
         filter=FILTER_CODES[filter_name],
         joint_limit=joint_limit,
+        region_scope=cfg.absition_scope == "region",
+        curvature_sense=cfg.directional_sense == "curvature",
+        threshold_nominal=cfg.mode_nominal == "threshold",
     )
 
 

@@ -10,19 +10,53 @@ Per plane (lateral, dorsal), independently, at every control step of length dt:
        A'_new = (M A' + dt (F - K (A - A0))) / (M + dt B + dt^2 K)
    which is unconditionally stable for M, B, K >= 0, M > 0.
 5. Mode and filter on A'_new                                           (eqs. 9-11)
-       NC: none; PDC: A' = max(A', 0); NDC: A' = min(A', 0).
+       NC: none; PDC: A' = max(A', 0); NDC: A' = min(A', 0) (`directional_sense: amplitude`).
        DS, per window, latched: NC -> PDC when absition < lower, NC -> NDC when absition > upper,
        PDC -> NC when absition >= 0, NDC -> NC when absition <= 0.
    The filtered rate is the rate state (a filtered-out rate does not build up momentum).
 6. A_new = clip(A + dt A'_new, -A_max, A_max).
-7. Absition (eq. 7, friction offset removed): I_new = I + (A_new - A0 - offset) dt  [rad s].
+7. Absition (eq. 7, friction offset removed): I_new = I + (A_new - A0 - offset) dt  [rad s]
+   (per window; per region with `absition_scope: region`; against a threshold with
+   `mode_nominal: threshold`, see below).
 8. Set-points at t + dt: theta_i = kappa + sum_j A_j w_j(s_i) sin(eta s_i - omega (t + dt) + phase).
 
-Reading chosen for the paper's "thresholds serve as new nominal amplitudes" (section IV-C): the
-absition is *not* re-referenced when a directional mode starts (thresholds are in rad s, amplitudes
-in rad: they cannot replace A0 literally). The mode is latched until the unchanged absition
-returns to zero; with PDC (amplitude may only grow) a window that entered below the lower
-threshold integrates back up toward zero, and symmetrically for NDC.
+Readings of the paper's open choices, each a `PlaneConfig` option (default first; docs/MODEL.md,
+"Gaps the paper leaves"):
+
+- `mode_nominal` ("When directional compliance is enabled, these thresholds serve as new nominal
+  amplitudes when calculating the amplitude absition", section IV-C).
+  `a0` (default): the absition is *not* re-referenced when a directional mode starts (thresholds
+  are in rad s, amplitudes in rad); the mode is latched until the unchanged absition returns to
+  zero: with PDC (amplitude may only grow) a window that entered below the lower threshold
+  integrates back up toward zero, and symmetrically for NDC.
+  `threshold`: under DS, while a window (or region) is in PDC the absition integrates
+  A - lower - offset, in NDC A - upper - offset (the crossed threshold's number, `2 A0` in the
+  paper's notation, taken as an amplitude in rad), in NC A - A0 - offset. The absition then
+  returns to zero in about |threshold| / |A - threshold| seconds, which bounds a directional
+  episode. Controllers PDC and NDC (no thresholds) always integrate against A0.
+- `directional_sense` (eqs. 8-9 filter "the amplitude"; the text calls PDC "increases in
+  curvature"). `amplitude` (default): PDC keeps A' >= 0, NDC keeps A' <= 0. `curvature`: PDC keeps
+  A' when A A' >= 0 (|A| may only grow; any rate at A = 0), NDC keeps A' when A A' < 0 (|A| may
+  only shrink; none at A = 0) and stops at A = 0 rather than cross it (A and A' set to 0). The
+  two are the same while A > 0 (the lateral plane around A0 = pi/5); they differ where A changes
+  sign (the dorsal plane, A0 = 0).
+- `absition_scope` (eq. 7 is "for the jth activation window"; Figs. 2 and 6 plot head, mid-section
+  and tail absitions over 80 s). `window` (default): one absition per travelling window, 0 at its
+  birth, dropped with it; the DS mode is latched per window. `region`: one absition per fixed body
+  region, never reset. The regions are the fixed tiling of [0, 1] into R = `windows` equal parts,
+  region r = [r L, (r + 1) L] (head, mid-section, tail for R = 3): the parts the paper's figures
+  name, defined for static and travelling windows alike (they are the static windows, and the
+  travelling windows' spans at t = 0). Per step, region r's amplitude is the body-wave amplitude
+  averaged over the region,
+      A_r = sum_j A_j |[s_l,j, s_r,j] ∩ region r| / |region r|      (hard window edges)
+  (windows tile the body, so the overlaps of a region sum to 1), and
+      I_r += (A_r - nominal - offset) dt.
+  The DS mode is latched per region on I_r (the same machine), and every window is filtered by
+  the mode of the region holding its centre s_l + L/2 (clamped to [0, 1], so a window entering at
+  the head takes the head region's mode). With R = 1 / L regions exactly one window centre lies
+  in each region at a time, so a region's mode acts on the window carrying that part of the body.
+  A window's logged `absition` is then a copy of its region's (after the step). With static
+  windows region scope is window scope, to the bit.
 
 Sign convention: tau_ext_i > 0 when the environment pushes joint i toward larger angles. Then
 F_j > 0 when the environment pushes window j's shape toward a larger amplitude.
@@ -75,6 +109,21 @@ class PlaneParams:
     friction_offset: float  # absition offset [rad]
     filter: int  # FILTER_CODES
     joint_limit: float  # set-points clipped to +- this [rad]
+    region_scope: bool = False  # absition_scope: region (else window)
+    curvature_sense: bool = False  # directional_sense: curvature (else amplitude)
+    threshold_nominal: bool = False  # mode_nominal: threshold (else a0)
+
+    @cached_property
+    def any_option(self) -> bool:
+        """Some reading other than the default: the step takes `_integrate_with_options`."""
+        return self.region_scope or self.curvature_sense or self.threshold_nominal
+
+    @cached_property
+    def nominal_by_mode(self) -> tuple[float, float, float]:
+        """Amplitude the absition integrates against, by mode code (NC, PDC, NDC) [rad]."""
+        if self.threshold_nominal and self.filter == _FILTER_DS:
+            return (self.a0, self.lower, self.upper)
+        return (self.a0, self.a0, self.a0)
 
     @cached_property
     def speed(self) -> float:
@@ -120,6 +169,8 @@ class PlaneState:
     absition: np.ndarray  # (slots,) [rad s]
     mode: np.ndarray  # (slots,) int8 mode code
     next_id: int  # id of the next window to be born
+    region_absition: np.ndarray | None = None  # (R,) [rad s], region scope only (else None)
+    region_mode: np.ndarray | None = None  # (R,) int8 mode code, region scope only (else None)
     shape_t: float = math.nan  # time of `weights` and `wave` [s]
     weights: np.ndarray | None = field(default=None, repr=False)  # (slots, J) [-]
     wave: np.ndarray | None = field(default=None, repr=False)  # (J,) [-]
@@ -143,7 +194,11 @@ def init_plane(params: PlaneParams) -> PlaneState:
         next_id = 0
         for _ in range(params.n0):
             next_id = _birth(params, ids, amp, rate, absition, mode, next_id)
-    return _pack(ids, amp, rate, absition, mode, next_id)
+    state = _pack(ids, amp, rate, absition, mode, next_id)
+    if params.region_scope:
+        state.region_absition = np.zeros(params.n0)
+        state.region_mode = np.full(params.n0, initial_mode(params), dtype=np.int8)
+    return state
 
 
 def _pack(ids: list, amp: list, rate: list, absition: list, mode: list, next_id: int) -> PlaneState:
@@ -155,6 +210,44 @@ def _pack(ids: list, amp: list, rate: list, absition: list, mode: list, next_id:
         mode=np.array(mode, dtype=np.int8),
         next_id=next_id,
     )
+
+
+def _wave_position(params: PlaneParams, t: float) -> tuple[int, float]:
+    """(n, phi): how far the windows have travelled at time t, v t / L = n + phi, 0 <= phi < 1."""
+    u = params.speed * t / params.window_length
+    n = math.floor(u)
+    return n, u - n
+
+
+def region_of_windows(params: PlaneParams, ids: list, t: float) -> list:
+    """Index of the fixed region holding each slot's window centre at time t (centre clamped to
+    [0, 1]); -1 for empty slots. Window `id`'s centre is (v t / L + c - id + 1/2) L."""
+    n, phi = _wave_position(params, t)
+    base = n + (1 if phi >= 0.5 else 0) + params.c  # floor(v t / L + 1/2) + c
+    top = params.n0 - 1
+    out = []
+    for i in ids:
+        if i < 0:
+            out.append(-1)
+            continue
+        r = base - i
+        out.append(0 if r < 0 else (top if r > top else r))
+    return out
+
+
+def region_amplitudes(params: PlaneParams, ids: list, amp: list, t: float) -> list:
+    """A_r (R,) [rad]: the amplitude averaged over each fixed region [r L, (r + 1) L], windows with
+    hard edges [s_l, s_l + L] at time t (module docstring, `absition_scope`).
+
+    The windows tile the body in steps of L, so with v t / L = n + phi region r is covered by
+    window c + n - r (its first 1 - phi) and window c + n - r + 1 (its last phi)."""
+    n, phi = _wave_position(params, t)
+    by_id = {i: a for i, a in zip(ids, amp) if i >= 0}
+    first = params.c + n
+    if phi == 0.0:  # static windows, or travelling ones on the regions' edges
+        return [by_id.get(first - r, 0.0) for r in range(params.n0)]
+    rest = 1.0 - phi
+    return [rest * by_id.get(first - r, 0.0) + phi * by_id.get(first - r + 1, 0.0) for r in range(params.n0)]
 
 
 def _birth(params: PlaneParams, ids: list, amp: list, rate: list, absition: list, mode: list, next_id: int) -> int:
@@ -300,6 +393,8 @@ class _Update:
     mode: list
     next_id: int
     ids_changed: bool  # a window was born or dropped
+    region_absition: list | None = None  # (R,) region scope only
+    region_mode: list | None = None  # (R,) region scope only
 
 
 def _update(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_ext: np.ndarray) -> _Update:
@@ -315,6 +410,8 @@ def _update(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_ext
     else:
         w, wave = _weights(params, ids, t), _wave(params, t)
     force = ((w * wave[None, :]) @ tau_ext).tolist()  # F = J tau_ext, (slots,) [N m]
+    if params.any_option:
+        return _integrate_with_options(params, state, t, dt, ids, amp, rate, absition, mode, force, next_id, changed)
     m, b, k = params.mass, params.damping, params.stiffness
     a0, max_amp, offset = params.a0, params.max_amp, params.friction_offset
     den = m + dt * b + dt * dt * k
@@ -340,6 +437,61 @@ def _update(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_ext
     return _Update(ids, amp, rate, absition, mode, next_id, changed)
 
 
+def _integrate_with_options(
+    params: PlaneParams, state: PlaneState, t: float, dt: float,
+    ids: list, amp: list, rate: list, absition: list, mode: list, force: list, next_id: int, changed: bool,
+) -> _Update:  # fmt: skip
+    """Steps 4-7 under the options (module docstring). The default readings run the plain loop
+    of `_update`, so the options cost it nothing; with every option at its default this loop
+    computes the same values (tests/unit/test_law_options.py pins each case)."""
+    m, b, k = params.mass, params.damping, params.stiffness
+    a0, max_amp, offset = params.a0, params.max_amp, params.friction_offset
+    nominal = params.nominal_by_mode
+    curvature = params.curvature_sense
+    den = m + dt * b + dt * dt * k
+    regional = params.region_scope
+    if regional:
+        # the DS machine per region, on the region's absition at the start of the step
+        region_abs = state.region_absition.tolist()
+        region_mode = [_next_mode(params, md, x) for md, x in zip(state.region_mode.tolist(), region_abs)]
+        region_of = region_of_windows(params, ids, t)
+    for j, i in enumerate(ids):
+        if i < 0:
+            amp[j], rate[j], absition[j], mode[j] = 0.0, 0.0, 0.0, 0
+            continue
+        a = amp[j]
+        r = (m * rate[j] + dt * (force[j] - k * (a - a0))) / den  # M A'' + B A' + K (A - A0) = F
+        md = region_mode[region_of[j]] if regional else _next_mode(params, mode[j], absition[j])
+        if curvature:
+            # sign(A) A' >= 0 (PDC) or < 0 (NDC); NDC stops at A = 0 instead of crossing it
+            if md == MODE_PDC and a * r < 0.0:
+                r = 0.0
+            elif md == MODE_NDC and not a * r < 0.0:
+                r = 0.0
+        elif md == MODE_PDC and r < 0.0:
+            r = 0.0
+        elif md == MODE_NDC and r > 0.0:
+            r = 0.0
+        a_prev, a = a, a + dt * r
+        if curvature and md == MODE_NDC and a * a_prev < 0.0:
+            a, r = 0.0, 0.0  # |A| shrank through zero: stop at A = 0
+        if a > max_amp:
+            a, r = max_amp, 0.0
+        elif a < -max_amp:
+            a, r = -max_amp, 0.0
+        amp[j], rate[j], mode[j] = a, r, md
+        if not regional:
+            absition[j] = absition[j] + (a - nominal[md] - offset) * dt  # absition, eq. 7 [rad s]
+    if not regional:
+        return _Update(ids, amp, rate, absition, mode, next_id, changed)
+    for q, a_r in enumerate(region_amplitudes(params, ids, amp, t)):
+        region_abs[q] = region_abs[q] + (a_r - nominal[region_mode[q]] - offset) * dt  # eq. 7 per region
+    for j, q in enumerate(region_of):
+        if q >= 0:
+            absition[j] = region_abs[q]
+    return _Update(ids, amp, rate, absition, mode, next_id, changed, region_abs, region_mode)
+
+
 def _finish(
     params: PlaneParams, state: PlaneState, up: _Update, t_next: float, w: np.ndarray, wave: np.ndarray
 ) -> tuple[PlaneState, np.ndarray]:
@@ -349,6 +501,9 @@ def _finish(
     window_id = state.window_id if not up.ids_changed else np.array(up.ids, dtype=np.int64)
     mode = state.mode if up.mode == state.mode.tolist() else np.array(up.mode, dtype=np.int8)
     amp, amp_rate, absition = np.array((up.amp, up.rate, up.absition))
+    region_absition = region_mode = None
+    if up.region_absition is not None:
+        region_absition, region_mode = np.array(up.region_absition), np.array(up.region_mode, dtype=np.int8)
     new = PlaneState(
         window_id=window_id,
         amp=amp,
@@ -356,6 +511,8 @@ def _finish(
         absition=absition,
         mode=mode,
         next_id=up.next_id,
+        region_absition=region_absition,
+        region_mode=region_mode,
         shape_t=t_next,
         weights=w,
         wave=wave,

@@ -29,7 +29,11 @@ from harness.sim.trial import run_trial
 log = logging.getLogger(__name__)
 
 CALIBRATION_VERSION = 1
-_IGNORED_PLANE_FIELDS = {"absition_thresholds_rad_s", "friction_offset_rad"}
+_IGNORED_PLANE_FIELDS = {
+    "absition_thresholds_rad_s", "friction_offset_rad", "absition_scope", "directional_sense", "mode_nominal",
+}  # fmt: skip
+"""Plane fields that cannot change the calibration: it runs NC, whose amplitudes no threshold,
+filter reading or absition scope touches (and the offset is what it measures)."""
 
 
 def calibration_key(cfg: ExperimentConfig) -> str:
