@@ -16,7 +16,7 @@ from harness.config.schema import ExperimentConfig
 from harness.core.atomic import read_json
 from harness.core.errors import HarnessError
 
-RECORD_VERSION = 1
+RECORD_VERSION = 2
 HASH_EXCLUDE = {"name": True, "controllers": True, "video": True, "trial": {"poses", "repeats", "wall_time_limit_s"}}
 """Config fields that do not change a trial's result: names, which trials exist, video, the
 wall-clock limit."""

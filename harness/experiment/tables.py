@@ -24,6 +24,9 @@ TRIAL_COLUMNS = [
     "displacement_m", "velocity_bl_per_min", "path_length_m", "status", "reason", "wall_s",
     "real_time_factor", "lateral_frac_nc", "lateral_frac_pdc", "lateral_frac_ndc", "lateral_switches",
     "dorsal_frac_nc", "dorsal_frac_pdc", "dorsal_frac_ndc", "dorsal_switches",
+    "lateral_amp_median_rad", "lateral_amp_p95_rad", "dorsal_abs_amp_median_rad", "dorsal_abs_amp_p95_rad",
+    "lateral_torque_limit_frac", "dorsal_torque_limit_frac", "self_contact_frac", "self_contact_events",
+    "ground_contact_frac", "obstacle_contact_frac", "obstacles_only_frac",
     "friction_offset_lateral_rad", "friction_offset_dorsal_rad", "video_file", "video_frames", "video_status",
     "config_hash",
 ]  # fmt: skip

@@ -18,11 +18,11 @@ import numpy as np
 
 from harness.config.load import canonical_hash
 from harness.config.schema import ExperimentConfig, FlatWorld, PlaneConfig
-from harness.control import windows as win
 from harness.control.build import controller_params
 from harness.core.atomic import atomic_write_json, read_json
 from harness.core.names import PLANES
 from harness.core.seeds import TrialSeeds
+from harness.sim.metrics import on_body
 from harness.sim.timeseries import TrialSeries
 from harness.sim.trial import run_trial
 
@@ -57,14 +57,7 @@ def _plane_offset(cfg: ExperimentConfig, plane: str, ts: TrialSeries, params) ->
     t = ts.t
     ids = ts.plane(plane).window_id
     amp = ts.plane(plane).amp
-    alive = ids >= 0
-    if plane_params.travel:
-        left = win.left_edges(ids, 0.0, 0.0, plane_params.window_length, plane_params.c) + plane_params.speed * t[:, None]
-        centre = left + plane_params.window_length / 2
-        on_body = (centre >= 0.0) & (centre <= 1.0)
-    else:
-        on_body = np.ones_like(alive)
-    use = alive & on_body & (t[:, None] >= cfg.controller.calibration.transient_s)
+    use = on_body(getattr(cfg.controller, plane), ids, t) & (t[:, None] >= cfg.controller.calibration.transient_s)
     if not use.any():
         return 0.0
     return float(np.mean(amp[use] - a0))

@@ -10,7 +10,11 @@ import math
 
 import numpy as np
 
-from harness.config.schema import ExperimentConfig
+from typing import Sequence
+
+from harness.config.schema import ExperimentConfig, PlaneConfig
+from harness.control import windows as win
+from harness.control.build import joint_planes
 from harness.core.names import MODE_NAMES, PLANES
 from harness.sim.timeseries import TrialSeries
 
@@ -21,17 +25,31 @@ LAUNCH_HARD_FACTOR = 4.0
 JOINT_LIMIT_TOLERANCE_RAD = 0.2
 """A joint this far beyond its range went through its mechanical stop: the solver gave way."""
 
+CONTACT_DISTANCE_M = 0.001
+"""A contact point counts as touching at a distance up to this [m]: Bullet keeps manifold points
+a little apart (on the 250-rock test pile 10 % of the robot's points were at positive distance,
+0.5 % beyond 1 mm)."""
+TORQUE_LIMIT_TOLERANCE_NM = 0.01
+"""A joint is at its torque limit when |motor torque| >= snake.torque_limit_nm - this [N m]."""
+
 TRIAL_METRICS = (
     "sim_s", "displacement_m", "displacement_bl", "velocity_bl_per_min", "path_length_m", "wall_s", "real_time_factor",
 )  # fmt: skip
 """Metrics of every trial (see `score`); the per-plane mode statistics follow (`mode_metric_names`)."""
+CONFOUND_METRICS = (
+    "lateral_amp_median_rad", "lateral_amp_p95_rad", "dorsal_abs_amp_median_rad", "dorsal_abs_amp_p95_rad",
+    "lateral_torque_limit_frac", "dorsal_torque_limit_frac", "self_contact_frac", "self_contact_events",
+    "ground_contact_frac", "obstacle_contact_frac", "obstacles_only_frac",
+)  # fmt: skip
+"""What a reviewer needs to judge why a controller is fast or slow (docs/MODEL.md, "Scoring",
+"Confound metrics"); see `confound_metrics`."""
 
 
 def mode_metric_names(plane: str) -> list[str]:
     return [f"{plane}_frac_{name.lower()}" for name in MODE_NAMES] + [f"{plane}_switches"]
 
 
-METRIC_NAMES = TRIAL_METRICS + tuple(name for plane in PLANES for name in mode_metric_names(plane))
+METRIC_NAMES = TRIAL_METRICS + tuple(name for plane in PLANES for name in mode_metric_names(plane)) + CONFOUND_METRICS
 
 
 def check_stability(
@@ -91,7 +109,110 @@ def score(ts: TrialSeries, cfg: ExperimentConfig, wall_s: float) -> dict:
     for plane in PLANES:
         series = ts.plane(plane)
         metrics.update(mode_statistics(series.mode, series.window_id, plane))
+    metrics.update(confound_metrics(ts, cfg))
     return metrics
+
+
+def read_contacts(points: Sequence[tuple], robot: int, ground: int) -> tuple[int, int, dict[int, int]]:
+    """One contact sample from PyBullet contact points of the robot (`getContactPoints(bodyA=
+    robot)`; either body of a point may be the robot): (links touching the ground, links touching
+    anything else, {a: bits}). Links are numbered from the head (0 = the base link); bit b of
+    bits[a] is set when links a and b touch, a < b - 1 (adjacent links meet at their joint and
+    never count). Points farther apart than CONTACT_DISTANCE_M are left out."""
+    on_ground, on_obstacle, pairs = set(), set(), {}
+    for point in points:
+        if point[8] > CONTACT_DISTANCE_M:
+            continue
+        body_a, body_b, link_a, link_b = point[1], point[2], point[3] + 1, point[4] + 1
+        if body_a == robot and body_b == robot:
+            lo, hi = (link_a, link_b) if link_a < link_b else (link_b, link_a)
+            if hi - lo > 1:
+                pairs[lo] = pairs.get(lo, 0) | (1 << hi)
+            continue
+        link, other = (link_a, body_b) if body_a == robot else (link_b, body_a)
+        (on_ground if other == ground else on_obstacle).add(link)
+    return len(on_ground), len(on_obstacle), pairs
+
+
+def on_body(plane: PlaneConfig, window_id: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(n, S) True where a slot holds a window whose centre s_l + L/2 is on the body, [0, 1]
+    (static windows always are). Geometry as in `control/windows.py`."""
+    alive = window_id >= 0
+    travel = plane.window_travel and plane.temporal_frequency_rad_s > 0
+    if not travel:
+        return alive
+    length = 1.0 / plane.windows
+    speed = plane.temporal_frequency_rad_s / plane.spatial_frequency
+    left = win.left_edges(window_id, 0.0, 0.0, length, win.tail_index(length, plane.window_slope)) + speed * t[:, None]
+    centre = left + length / 2
+    return alive & (centre >= 0.0) & (centre <= 1.0)
+
+
+def amplitude_statistics(amp: np.ndarray, use: np.ndarray) -> tuple[float, float]:
+    """(median, 95th percentile) of amp[use] [rad]; NaN when nothing is used."""
+    values = amp[use]
+    if values.size == 0:
+        return math.nan, math.nan
+    return float(np.median(values)), float(np.percentile(values, 95))
+
+
+def torque_limit_fraction(tau_motor: np.ndarray, joints: np.ndarray, limit_nm: float) -> float:
+    """Fraction of rows where some joint of `joints` is at its torque limit (TORQUE_LIMIT_TOLERANCE_NM)."""
+    if len(tau_motor) == 0:
+        return math.nan
+    at_limit = np.abs(tau_motor[:, joints]) >= limit_nm - TORQUE_LIMIT_TOLERANCE_NM
+    return float(np.mean(at_limit.any(axis=1)))
+
+
+def self_contact_statistics(self_contacts: np.ndarray, sampled: np.ndarray) -> tuple[float, float]:
+    """(fraction of contact samples with any self-contact, self-contact onsets): an onset is a
+    link pair touching at a sample and not at the previous one (at the first sample, every pair
+    touching counts: the robot starts straight). NaN, NaN without samples."""
+    bits = self_contacts[sampled].astype(np.int64)
+    if len(bits) == 0:
+        return math.nan, math.nan
+    touching = bits.any(axis=1)
+    before = np.vstack([np.zeros((1, bits.shape[1]), dtype=np.int64), bits[:-1]])
+    onsets = int(np.bitwise_count(bits & ~before).sum())
+    return float(np.mean(touching)), onsets
+
+
+def contact_statistics(ground: np.ndarray, obstacle: np.ndarray, links: int) -> tuple[float, float, float]:
+    """Over the contact samples (rows with ground >= 0): (mean fraction of the links touching the
+    ground, mean fraction touching an obstacle, fraction of samples with some link on an obstacle
+    and none on the ground: the robot carried by the obstacles alone)."""
+    sampled = ground >= 0
+    if not sampled.any():
+        return math.nan, math.nan, math.nan
+    g, o = ground[sampled].astype(float), obstacle[sampled].astype(float)
+    return float(np.mean(g / links)), float(np.mean(o / links)), float(np.mean((g == 0) & (o > 0)))
+
+
+def confound_metrics(ts: TrialSeries, cfg: ExperimentConfig) -> dict:
+    """The `CONFOUND_METRICS` of a trial; NaN for what a result predating their fields lacks."""
+    out = {}
+    lateral, dorsal = cfg.controller.lateral, cfg.controller.dorsal
+    out["lateral_amp_median_rad"], out["lateral_amp_p95_rad"] = amplitude_statistics(
+        ts.lateral.amp, on_body(lateral, ts.lateral.window_id, ts.t)
+    )
+    out["dorsal_abs_amp_median_rad"], out["dorsal_abs_amp_p95_rad"] = amplitude_statistics(
+        np.abs(ts.dorsal.amp), on_body(dorsal, ts.dorsal.window_id, ts.t)
+    )
+    lat_joints, dor_joints = joint_planes(cfg.snake.modules)
+    for plane, joints in (("lateral", lat_joints), ("dorsal", dor_joints)):
+        key = f"{plane}_torque_limit_frac"
+        out[key] = math.nan if ts.tau_motor is None else torque_limit_fraction(ts.tau_motor, joints, cfg.snake.torque_limit_nm)
+    if ts.ground_contacts is None or ts.self_contacts is None or ts.obstacle_contacts is None:
+        out.update(self_contact_frac=math.nan, self_contact_events=math.nan)
+        out.update(ground_contact_frac=math.nan, obstacle_contact_frac=math.nan, obstacles_only_frac=math.nan)
+        return out
+    sampled = ts.ground_contacts >= 0
+    out["self_contact_frac"], out["self_contact_events"] = self_contact_statistics(ts.self_contacts, sampled)
+    links = cfg.snake.modules + 1
+    out["ground_contact_frac"], out["obstacle_contact_frac"], out["obstacles_only_frac"] = contact_statistics(
+        ts.ground_contacts, ts.obstacle_contacts, links
+    )
+    return out
 
 
 def mode_statistics(mode: np.ndarray, window_id: np.ndarray, plane: str) -> dict:

@@ -6,7 +6,11 @@ mode then reads -1). Shapes: n rows, J joints, S slots of the plane.
 
 `to_arrays` / `from_arrays` give the flat npz keys: the trial-wide fields by name, and per plane
 `<plane>_<field>` (`lateral_amp`, `dorsal_absition`, ...), the names results have always used,
-so old results still load.
+so old results still load. The fields of `OPTIONAL_FIELDS` came later (record version 2): they
+are None when a result written before them is loaded.
+
+Contact fields are sampled every `CONTACT_SAMPLE_EVERY` control steps (see `sim/trial.py`);
+`ground_contacts` is -1 on the rows between samples, which marks them for every contact field.
 """
 
 from __future__ import annotations
@@ -65,6 +69,15 @@ class TrialSeries:
     """(n,) fastest link's linear speed [m/s]."""
     lateral: PlaneSeries
     dorsal: PlaneSeries
+    tau_motor: np.ndarray | None = None
+    """(n, J) torque the joint motor applied (`appliedJointMotorTorque`) [N m]."""
+    self_contacts: np.ndarray | None = None
+    """(n, J + 1) int32 link-pair bits: bit b of [k, a] is set when links a and b (a < b - 1,
+    link 0 the head) touch at step k; 0 between samples."""
+    ground_contacts: np.ndarray | None = None
+    """(n,) int8 links touching the ground plane; -1 on rows between contact samples."""
+    obstacle_contacts: np.ndarray | None = None
+    """(n,) int8 links touching an obstacle (rock, peg); -1 between samples."""
 
     @classmethod
     def allocate(cls, rows: int, joints: int, lateral_slots: int, dorsal_slots: int) -> "TrialSeries":
@@ -77,6 +90,10 @@ class TrialSeries:
             max_link_speed=np.zeros(rows),
             lateral=PlaneSeries.allocate(rows, lateral_slots),
             dorsal=PlaneSeries.allocate(rows, dorsal_slots),
+            tau_motor=np.zeros((rows, joints)),
+            self_contacts=np.zeros((rows, joints + 1), dtype=np.int32),
+            ground_contacts=np.full(rows, -1, dtype=np.int8),
+            obstacle_contacts=np.full(rows, -1, dtype=np.int8),
         )
 
     def plane(self, name: str) -> PlaneSeries:
@@ -90,11 +107,13 @@ class TrialSeries:
     def truncated(self, rows: int) -> "TrialSeries":
         """The first `rows` rows (views, no copy)."""
         top = {name: getattr(self, name)[:rows] for name in TRIAL_FIELDS}
+        optional = {name: getattr(self, name)[:rows] for name in OPTIONAL_FIELDS if getattr(self, name) is not None}
         planes = {p: PlaneSeries(**{f: getattr(self.plane(p), f)[:rows] for f in PLANE_FIELDS}) for p in PLANES}
-        return TrialSeries(**top, **planes)
+        return TrialSeries(**top, **planes, **optional)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         out = {name: getattr(self, name) for name in TRIAL_FIELDS}
+        out.update({name: getattr(self, name) for name in OPTIONAL_FIELDS if getattr(self, name) is not None})
         for p in PLANES:
             plane = self.plane(p)
             out.update({plane_key(p, f): getattr(plane, f) for f in PLANE_FIELDS})
@@ -102,13 +121,17 @@ class TrialSeries:
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray]) -> "TrialSeries":
-        """Inverse of `to_arrays` (e.g. of a loaded `timeseries.npz`); raises KeyError naming a missing key."""
+        """Inverse of `to_arrays` (e.g. of a loaded `timeseries.npz`); raises KeyError naming a
+        missing key (a missing optional field loads as None)."""
         top = {name: np.asarray(arrays[name]) for name in TRIAL_FIELDS}
+        optional = {name: np.asarray(arrays[name]) for name in OPTIONAL_FIELDS if name in arrays}
         planes = {p: PlaneSeries(**{f: np.asarray(arrays[plane_key(p, f)]) for f in PLANE_FIELDS}) for p in PLANES}
-        return cls(**top, **planes)
+        return cls(**top, **planes, **optional)
 
 
 TRIAL_FIELDS = ("t", "centroid", "q", "tau_ext", "setpoint", "max_link_speed")
+OPTIONAL_FIELDS = ("tau_motor", "self_contacts", "ground_contacts", "obstacle_contacts")
+"""Fields added after results were first written: None when an older result is loaded."""
 
 
 def plane_key(plane: str, field: str) -> str:

@@ -3,7 +3,15 @@
 The loop per control step (period dt = 1 / control_rate, `substeps` physics steps each):
 read joints and links -> tau_ext (sensor) -> log -> stability check -> observer (video) ->
 controller step -> command -> physics substeps. Logs are a preallocated `TrialSeries` at the
-control rate. The trial knows no files: whatever watches it (the video recorder) is handed in as
+control rate.
+
+Every `CONTACT_SAMPLE_EVERY` control steps the log also reads the robot's contacts from the last
+physics step, with one `getContactPoints(bodyA=robot)`: the links touching the ground, the links
+touching an obstacle, and the pairs of non-adjacent links touching each other (self-collision).
+On the 250-rock test pile (DS and PDC, 10 s) a sample cost 13.5-15 us (median over the trial;
+up to 44 us with 10 contact points), the query alone 10 us: sampled at 15 Hz (every 4th step at
+60 Hz) contacts add about 3.5 us per control step (11 us in the worst state seen), logging the
+motor torques 0.55 us more. A contact shorter than 1/15 s can be missed. The trial knows no files: whatever watches it (the video recorder) is handed in as
 a `TrialObserver` by the caller, in the spirit of Gymnasium's `RecordVideo` wrapper.
 """
 
@@ -23,12 +31,15 @@ from harness.control.build import controller_params
 from harness.core.seeds import TrialSeeds
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
-from harness.sim.metrics import check_stability, score
+from harness.sim.metrics import check_stability, read_contacts, score
 from harness.sim.scene import Scene, build_scene, lay_snake, start_pose
 from harness.sim.timeseries import TrialSeries
 from harness.worlds.kind import kind_of
 
 log = logging.getLogger(__name__)
+
+CONTACT_SAMPLE_EVERY = 4
+"""Contacts are read at every CONTACT_SAMPLE_EVERY-th control step (module docstring)."""
 
 
 @dataclass
@@ -151,6 +162,8 @@ def _control_loop(
     limit = cfg.trial.wall_time_limit_s
     progress_every = max(1, int(round(1.0 / dt)))
     status, reason = "ok", None
+    contact_points = client.getContactPoints  # bound once (a BulletClient lookup builds a partial)
+    robot, ground = snake.body_id, scene.world.ground_id
     start_centroid = None
     fast_steps = 0
     k = 0
@@ -166,7 +179,14 @@ def _control_loop(
         ts.centroid[k] = centroid
         ts.q[k] = q
         ts.tau_ext[k] = tau_ext
+        ts.tau_motor[k] = tau_motor
         ts.setpoint[k] = sent
+        if k % CONTACT_SAMPLE_EVERY == 0:
+            n_ground, n_obstacle, pairs = read_contacts(contact_points(bodyA=robot), robot, ground)
+            ts.ground_contacts[k] = n_ground
+            ts.obstacle_contacts[k] = n_obstacle
+            for link, bits in pairs.items():
+                ts.self_contacts[k, link] = bits
         ts.max_link_speed[k] = speeds.max()
         for series, name in planes:
             ps = getattr(state, name)
@@ -198,3 +218,4 @@ def _control_loop(
         for _ in range(substeps):
             client.stepSimulation()
     return status, reason, ts.truncated(k + 1)
+
