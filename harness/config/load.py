@@ -9,16 +9,18 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import re
 from pathlib import Path
 from typing import Any, Iterable, get_args
 
 import yaml
-from pydantic import TypeAdapter, ValidationError
+from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from harness.config.schema import ExperimentConfig, WorldConfig
 from harness.core.errors import ConfigError
 
-WORLD_TYPES = tuple(cls.model_fields["type"].default for cls in get_args(get_args(WorldConfig)[0]))
+_WORLD_CLASSES = {cls.model_fields["type"].default: cls for cls in get_args(get_args(WorldConfig)[0])}
+WORLD_TYPES = tuple(_WORLD_CLASSES)
 """The world kinds' `type` tags, read off the schema's union of world classes."""
 _WORLD_ADAPTER: TypeAdapter = TypeAdapter(WorldConfig)
 
@@ -54,6 +56,8 @@ def format_validation_error(err: ValidationError) -> str:
         msg = "unknown key"
     elif kind == "missing":
         msg = "required field is missing"
+    elif kind in ("model_type", "dict_type", "model_attributes_type"):
+        msg = f"expected a mapping of fields, got {_short(got)}"
     elif kind == "value_error":
         text = str(ctx.get("error", first["msg"]))
         head, sep, tail = text.partition(": ")
@@ -77,7 +81,26 @@ def format_validation_error(err: ValidationError) -> str:
 
 
 class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate keys (plain YAML keeps the last one silently)."""
+    """SafeLoader that rejects duplicate keys (plain YAML keeps the last one silently) and reads
+    floats as YAML 1.2 does: `1e9`, `1.0e9` and `2E-3` are numbers, where YAML 1.1 (PyYAML's
+    default) wants a dot and a signed exponent and leaves `1e9` a string."""
+
+
+_FLOAT = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+    |[-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+\.[0-9_]*
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
+# Replace (on this class only) the YAML 1.1 float resolver by the one above.
+_StrictLoader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:float"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
 
 
 def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
@@ -106,12 +129,15 @@ def read_yaml_mapping(path: Path) -> dict:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read ({exc.__class__.__name__}: {exc})") from exc
     try:
-        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (a SafeLoader subclass)
+        data = load_yaml_text(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f"line {mark.line + 1}: " if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(f"{path}: {line}invalid YAML: {problem}") from exc
+    where = _self_reference(data)
+    if where is not None:
+        raise ConfigError(f"{path}: {where}: refers to itself (a YAML alias inside its own anchor)")
     if data is None:
         raise ConfigError(f"{path}: empty file (expected a mapping of settings)")
     if not isinstance(data, dict):
@@ -120,6 +146,29 @@ def read_yaml_mapping(path: Path) -> dict:
         if not isinstance(key, str):
             raise ConfigError(f"{path}: {key!r}: keys must be strings")
     return data
+
+
+def _self_reference(value: Any, trail: tuple = (), inside: frozenset = frozenset()) -> str | None:
+    """The dotted path of the first list or mapping that contains itself (a YAML anchor used
+    inside its own node, e.g. `a: &x [1, *x]`), or None. Such data has no end: validating,
+    copying or printing it would fail deep inside."""
+    if not isinstance(value, (dict, list)):
+        return None
+    if id(value) in inside:
+        return ".".join(trail) or "(top level)"
+    inside = inside | {id(value)}
+    items = value.items() if isinstance(value, dict) else enumerate(value)
+    for key, child in items:
+        found = _self_reference(child, trail + (str(key),), inside)
+        if found is not None:
+            return found
+    return None
+
+
+def load_yaml_text(text: str):
+    """YAML text -> data with the harness's reader (`_StrictLoader`: duplicate keys are
+    errors, YAML 1.2 floats); raises yaml.YAMLError."""
+    return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (a SafeLoader subclass)
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -131,9 +180,11 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     if any(not p for p in parts):
         raise ConfigError(f"--set {text}: empty component in key {key!r}")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
+        value = load_yaml_text(raw) if raw.strip() else None
     except yaml.YAMLError as exc:
         raise ConfigError(f"--set {text}: value is not valid YAML") from exc
+    if _self_reference(value) is not None:
+        raise ConfigError(f"--set {text}: value refers to itself (a YAML alias inside its own anchor)")
     return parts, value
 
 
@@ -179,6 +230,14 @@ def resolve_relative(name: str, config_path: Path | None) -> Path:
 def load_world_file(path: Path) -> dict:
     """Read and validate a world YAML on its own, so its errors name the world file."""
     data = read_yaml_mapping(path)
+    world_cls = _WORLD_CLASSES.get(data.get("type"))
+    if world_cls is not None:
+        for key in data:
+            if key not in world_cls.model_fields and key in ExperimentConfig.model_fields:
+                raise ConfigError(
+                    f"{path}: {key}: an experiment setting in a world file (a world file holds only "
+                    f"world fields; put {key} in an experiment config whose world.file names this file)"
+                )
     try:
         _WORLD_ADAPTER.validate_python(data)
     except ValidationError as exc:
@@ -228,7 +287,8 @@ def _safe_name(stem: str) -> str:
 
 
 def is_world_mapping(data: dict) -> bool:
-    return "type" in data and "controllers" not in data and "world" not in data
+    """A world file has a top-level `type` (an experiment has none) and no `world` section."""
+    return "type" in data and "world" not in data
 
 
 def load_experiment(path: str | Path, overrides: Iterable[str] = ()) -> ExperimentConfig:
@@ -242,9 +302,28 @@ def load_experiment(path: str | Path, overrides: Iterable[str] = ()) -> Experime
 
 
 def dump_resolved(cfg: ExperimentConfig) -> str:
-    """Every default filled in; loads back (without any other file) to the same config."""
-    body = yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False, default_flow_style=None, width=100)
-    return "# harness resolved config: every field explicit; `harness run` accepts this file as is.\n" + body
+    """Every default filled in, each field followed by its description (unit in brackets) as a
+    comment; loads back (without any other file) to the same config."""
+    head = "# harness resolved config: every field explicit; `harness run` accepts this file as is.\n"
+    return head + "\n".join(_commented_lines(cfg, 0)) + "\n"
+
+
+def _commented_lines(model: BaseModel, depth: int) -> list[str]:
+    """`name: value  # description` for every field of model, sections nested by indentation."""
+    data = model.model_dump(mode="json")
+    pad = "  " * depth
+    lines = []
+    for name, field in type(model).model_fields.items():
+        value = getattr(model, name)
+        note = f"  # {field.description}" if field.description else ""
+        if isinstance(value, BaseModel):
+            lines.append(f"{pad}{name}:{note}")
+            lines += _commented_lines(value, depth + 1)
+            continue
+        text = yaml.safe_dump(data[name], default_flow_style=True, width=10**6)
+        text = text[: -len("...\n")] if text.endswith("\n...\n") else text  # a scalar's document end
+        lines.append(f"{pad}{name}: {text.strip()}{note}")
+    return lines
 
 
 def canonical_hash(payload: Any) -> str:

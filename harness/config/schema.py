@@ -237,17 +237,30 @@ class WorldBase(Strict):
     start_region: StartRegion = Field(default_factory=StartRegion, description="where poses are drawn")
     extent_m: float = Field(10.0, gt=0, description="robot farther than this from the origin = out of the world [m]")
 
+    @model_validator(mode="after")
+    def _check_start_region(self) -> "WorldBase":
+        # Every kind: a start whose farthest corner is out of the world would fail its trial at
+        # t = 0. Whether it must also lie within the obstacles is the kind's check (WorldKind.check).
+        corner = [abs(c) + s / 2 for c, s in zip(self.start_region.center_m, self.start_region.size_m)]
+        reach = math.hypot(*corner)
+        if reach >= self.extent_m:
+            raise ValueError(
+                f"start_region: reaches {reach:.3g} m from the origin, beyond extent_m = {self.extent_m} m "
+                "(the robot would start out of the world)"
+            )
+        return self
+
 
 class FlatWorld(WorldBase):
     """Flat ground only."""
 
-    type: Literal["flat"] = "flat"
+    type: Literal["flat"] = Field("flat", description="world kind")
 
 
 class PegArrayWorld(WorldBase):
     """The paper's planar environment: vertical cylinders at random positions."""
 
-    type: Literal["peg_array"] = "peg_array"
+    type: Literal["peg_array"] = Field("peg_array", description="world kind")
     region_m: list[float] = Field([3.0, 3.0], min_length=2, max_length=2, description="[x, y] size of the array [m]")
     density_per_m2: float = Field(4.0, ge=0, description="pegs per square metre [1/m^2]")
     diameter_m: float = Field(0.05, gt=0, le=1, description="peg diameter [m]")
@@ -270,7 +283,7 @@ class PegArrayWorld(WorldBase):
 class RockPileWorld(WorldBase):
     """The paper's 3D environment: a settled pile of random convex rocks."""
 
-    type: Literal["rock_pile"] = "rock_pile"
+    type: Literal["rock_pile"] = Field("rock_pile", description="world kind")
     rocks: int = Field(60, ge=1, le=20000, description="number of rocks [-]")
     region_m: list[float] = Field([2.5, 2.5], min_length=2, max_length=2, description="[x, y] drop region [m]")
     radius_m: list[float] = Field(

@@ -13,7 +13,11 @@ module, its schema class and its world file, nothing else:
 - `moving_obstacles(cfg)`: whether obstacles can move during a trial (their poses are then
   recorded with the video so it can be re-rendered);
 - `describe(recipe)`: what the world holds, counted as the user thinks of it ("3150 rocks");
-- `check(cfg)`: every check of the config that needs no simulation (raise `WorldBuildError`).
+  `describe_config(cfg)` the same before it is built ("3150 rocks" asked for);
+- `first_build_note(cfg)`: what a build that is not cached will cost, for the note logged before
+  it starts ("the first build settles it, about 6 minutes on 2 cores"), or None when it is quick;
+- `check(cfg)`: every check of the config that needs no simulation (raise `WorldBuildError`);
+  `harness validate` and `harness run` call it before building anything.
 """
 
 from __future__ import annotations
@@ -51,12 +55,35 @@ class WorldKind:
     def describe(self, recipe: WorldRecipe) -> str:
         return "no obstacles"
 
+    def describe_config(self, cfg: Any) -> str:
+        return "no obstacles"
+
+    def first_build_note(self, cfg: Any) -> Optional[str]:
+        return None
+
     def dropped(self, cfg: Any, recipe: WorldRecipe) -> int:
         """Obstacles asked for that the built world does not hold (rocks that left the pile)."""
         return 0
 
     def check(self, cfg: Any) -> None:
         """Raise WorldBuildError when cfg cannot be built; default: nothing to check."""
+
+
+def check_start_inside(cfg: Any, what: str) -> None:
+    """Raise WorldBuildError unless the start region lies within `cfg.region_m` (centred on the
+    origin): the kinds whose obstacles cover only region_m (pegs, rocks) exist to start the robot
+    among them; a start off them measures flat-ground crawling (e.g. region_m shrunk by `--set`
+    while the start region stayed)."""
+    region = cfg.start_region
+    for axis, name in enumerate("xy"):
+        half = cfg.region_m[axis] / 2
+        lo = region.center_m[axis] - region.size_m[axis] / 2
+        hi = region.center_m[axis] + region.size_m[axis] / 2
+        if lo < -half or hi > half:
+            raise WorldBuildError(
+                f"world.start_region: spans {name} = {lo:.3g}..{hi:.3g} m, outside the {what} "
+                f"(region_m {list(cfg.region_m)}: {name} = {-half:.3g}..{half:.3g} m)"
+            )
 
 
 def register(cls: type[WorldKind]) -> type[WorldKind]:

@@ -35,7 +35,15 @@ EXPECTED = {
     "no_controllers.yaml": "controllers: list should have at least 1 item",
     "pegs_overlap.yaml": "world.min_spacing_m: must exceed diameter_m",
     "rates_not_divisible.yaml": "trial.control_rate_hz: must divide physics_rate_hz",
-    "section_not_mapping.yaml": "trial: input should be a valid dictionary",
+    "section_not_mapping.yaml": "trial: expected a mapping of fields, got 5",
+    "self_referencing_anchor.yaml": "controllers.1: refers to itself",
+    "self_referencing_nested_anchor.yaml": "world.start_region.center_m.1: refers to itself",
+    "pegs_do_not_fit.yaml": "world.density_per_m2: 64 pegs requested but only 28 fit",
+    "start_outside_world.yaml": "world.start_region: reaches 2.07 m from the origin, beyond extent_m = 2.0 m",
+    "start_outside_pile.yaml": "world.start_region: spans x = -0.75..0.75 m, outside the rock pile's drop region",
+    "start_outside_pegs.yaml": "world.start_region: spans x = 2.75..3.25 m, outside the peg array",
+    "world_file_with_trial.yaml": "trial: an experiment setting in a world file",
+    "world_file_with_controllers.yaml": "controllers: an experiment setting in a world file",
     "tab_indent.yaml": "line 3: invalid YAML",
     "top_level_list.yaml": "top level must be a mapping",
     "unknown_controller.yaml": "controllers.1: must be one of 'NC', 'NDC', 'PDC' or 'DS' (got 'XYZ')",
@@ -124,6 +132,51 @@ def test_defaults_have_descriptions_and_units():
 def test_world_yaml_runs_as_default_experiment():
     cfg = load_experiment(ROOT / "worlds" / "peg_array.yaml")
     assert cfg.world.type == "peg_array" and cfg.name == "peg_array"
+
+
+def test_scientific_notation_is_a_number(tmp_path):
+    path = tmp_path / "sci.yaml"
+    path.write_text("trial:\n  duration_s: 1e2\n  wall_time_limit_s: 1.0e9\n  settle_s: 5E-1\nseed: 10\nname: '1e3'\n")
+    cfg = load_experiment(path, ["trial.pose_jitter_m=2e-3", "snake.skin.contact_stiffness_n_m=+3E4"])
+    assert cfg.trial.duration_s == 100.0 and cfg.trial.wall_time_limit_s == 1e9 and cfg.trial.settle_s == 0.5
+    assert cfg.trial.pose_jitter_m == 0.002 and cfg.snake.skin.contact_stiffness_n_m == 3e4
+    assert cfg.seed == 10 and cfg.name == "1e3"  # ints stay ints, quoted text stays text
+    assert parse_override("name=e5")[1] == "e5" and parse_override("name=1e")[1] == "1e"
+    assert parse_override("x=.5")[1] == 0.5 and parse_override("x=-1.5e+2")[1] == -150.0
+
+
+def test_scientific_integer_field_says_integer():
+    with pytest.raises(ConfigError, match=r"trial\.poses: input should be a valid integer \(got 1000\.0\)"):
+        load_experiment(ROOT / "configs" / "flat.yaml", ["trial.poses=1e3"])
+
+
+def test_set_section_to_scalar_is_plain():
+    with pytest.raises(ConfigError) as err:
+        load_experiment(ROOT / "configs" / "flat.yaml", ["trial=5"])
+    assert str(err.value).endswith(": trial: expected a mapping of fields, got 5")
+    assert "TrialConfig" not in str(err.value)
+
+
+def test_set_value_referring_to_itself():
+    with pytest.raises(ConfigError, match=r"--set controllers=&a \[NC, \*a\]: value refers to itself"):
+        parse_override("controllers=&a [NC, *a]")
+
+
+def test_resolved_config_carries_descriptions():
+    text = dump_resolved(load_experiment(ROOT / "configs" / "rock_pile.yaml"))
+    lines = text.splitlines()
+    assert "  duration_s: 120.0  # simulated duration of a trial [s]" in lines
+    assert "trial:  # trial design" in lines
+    assert "  rocks: 3150  # number of rocks [-]" in lines
+    assert "    center_m: [0.0, 0.0]  # [x, y] [m]" in lines
+    fields = [line for line in lines if ":" in line and not line.lstrip().startswith("#")]
+    assert all("  # " in line for line in fields), [line for line in fields if "  # " not in line]
+
+
+def test_validate_prints_descriptions(capsys):
+    assert main(["validate", str(ROOT / "configs" / "rock_pile.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "  duration_s: 120.0  # simulated duration of a trial [s]" in out.splitlines()
 
 
 def test_strict_types_reject_strings_for_numbers():

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from harness.worlds.bodies import add_pegs
-from harness.worlds.kind import WorldKind, register
-from harness.worlds.pegs import check_packing, sample_peg_positions
+from harness.worlds.kind import WorldKind, check_start_inside, register
+from harness.worlds.pegs import check_packing, peg_count, sample_peg_positions
 from harness.worlds.recipe import WorldRecipe
 
 
@@ -29,5 +29,9 @@ class PegArray(WorldKind):
     def describe(self, recipe):
         return f"{recipe.n_pegs} pegs"
 
+    def describe_config(self, cfg):
+        return f"{peg_count(cfg)} pegs"
+
     def check(self, cfg):
         check_packing(cfg)
+        check_start_inside(cfg, "peg array")

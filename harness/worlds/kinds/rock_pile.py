@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import hashlib
+import math
 from pathlib import Path
 
 import numpy as np
 
 from harness.worlds.bodies import add_rock, add_static_rock_tiles
 from harness.worlds.files import write_obj
-from harness.worlds.kind import WorldKind, register
+from harness.worlds.kind import WorldKind, check_start_inside, register
 from harness.worlds.pile import drop_poses, generate_rocks, settle_pile
 from harness.worlds.recipe import WorldRecipe
 
@@ -19,6 +20,11 @@ def rock_obj_path(folder: Path, recipe: WorldRecipe, index: int) -> Path:
     sha = hashlib.sha256(recipe.rock_vertices[index].tobytes())
     sha.update(recipe.rock_faces[index].tobytes())
     return folder / f"rock_{index:03d}_{sha.hexdigest()[:12]}.obj"
+
+
+FIRST_BUILD_WALL_S_PER_ROCK = 0.11
+"""Wall time of a first build (generation and settling) per rock on 2 cores [s]: the 3150-rock
+pile took 5-8 minutes on a busy 2-core machine (README). Used only for the note before a build."""
 
 
 @register
@@ -79,3 +85,14 @@ class RockPile(WorldKind):
 
     def describe(self, recipe):
         return f"{recipe.n_rocks} rocks"
+
+    def check(self, cfg):
+        check_start_inside(cfg, "rock pile's drop region")
+
+    def describe_config(self, cfg):
+        return f"{cfg.rocks} rocks"
+
+    def first_build_note(self, cfg):
+        seconds = cfg.rocks * FIRST_BUILD_WALL_S_PER_ROCK
+        about = f"about {math.ceil(seconds / 60):.0f} minutes" if seconds >= 90 else "under a minute"
+        return f"the first build settles it, {about} on 2 cores"
