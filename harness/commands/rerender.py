@@ -14,6 +14,7 @@ from pydantic import ValidationError
 from harness.config.load import format_validation_error, load_experiment
 from harness.config.schema import CameraConfig, VideoConfig
 from harness.core.errors import HarnessError
+from harness.experiment.prepare import prepare_world
 from harness.experiment.render import FollowCamera, smooth_targets
 from harness.experiment.video import RECORDS_FILE, RENDER_STEM, REQUIRED_RECORDS, _FrameSink, load_frame_records, video_path
 from harness.robot.snake import Snake
@@ -85,9 +86,17 @@ def render_trial(
         video_cfg = VideoConfig.model_validate(settings)
     except ValidationError as exc:
         raise HarnessError(f"render: {format_validation_error(exc)}") from exc
+    if video_cfg.format == "png" and out is not None and Path(out).suffix.lower() == ".png":
+        raise HarnessError(
+            f"--out {out}: png frames go into a folder (frame_000000.png, ...); "
+            f"name the folder, e.g. --out {Path(out).with_suffix('')}"
+        )
     out_path = Path(out) if out is not None else video_path(trial_dir, RENDER_STEM, video_cfg.format)
 
-    scene = build_scene(cfg, world_seed, cache_dir if cache_dir is not None else default_cache_dir(), video=video_cfg)
+    cache_dir = cache_dir if cache_dir is not None else default_cache_dir()
+    prepare_world(cfg.world, world_seed, cache_dir)
+
+    scene = build_scene(cfg, world_seed, cache_dir, video=video_cfg)
     try:
         return _render_records(
             scene.client, rec, video_cfg, scene.renderer, controller, scene.snake, scene.world.obstacle_ids, out_path, trial_dir

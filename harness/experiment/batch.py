@@ -25,6 +25,7 @@ import multiprocessing as mp
 import os
 import platform
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -38,11 +39,12 @@ from harness.core.errors import HarnessError
 from harness.core.seeds import trial_seeds, world_seed
 from harness.experiment.plan import TrialSpec, check_same_experiment, config_hash, is_finished, plan_trials
 from harness.experiment.plots import absition_plot
+from harness.experiment.prepare import prepare_world
+from harness.experiment.progress import ProgressLine
 from harness.experiment.tables import write_tables
 from harness.experiment.video import VideoObserver
 from harness.sim.calibration import friction_offsets
 from harness.sim.trial import run_trial
-from harness.worlds import world_recipe
 
 log = logging.getLogger(__name__)
 
@@ -50,17 +52,27 @@ RECYCLE_EVERY = 4
 
 
 # ----------------------------------------------------------------------------- worker side ---
-def _run_one(job: tuple) -> dict:
+def _ignore_sigint() -> None:
+    """Pool initializer: workers ignore Ctrl-C, so only the parent handles it (it terminates the
+    pool) and no worker prints its own traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_one(job: tuple, progress=None) -> dict:
     """Worker entry: run one trial, write its folder, return its record. Never raises."""
     cfg_data, spec, out_dir, offsets, cache_dir, plots = job
     cfg = ExperimentConfig.model_validate(cfg_data)
     trial_dir = Path(out_dir) / "trials" / spec.trial_id
-    return execute_trial(cfg, spec, trial_dir, offsets, Path(cache_dir) if cache_dir else None, plots)
+    return execute_trial(cfg, spec, trial_dir, offsets, Path(cache_dir) if cache_dir else None, plots, progress)
 
 
-def execute_trial(cfg: ExperimentConfig, spec: TrialSpec, trial_dir: Path, offsets: dict, cache_dir: Path | None, plots: bool = True) -> dict:
+def execute_trial(
+    cfg: ExperimentConfig, spec: TrialSpec, trial_dir: Path, offsets: dict, cache_dir: Path | None, plots: bool = True,
+    progress=None,
+) -> dict:
     """Run one trial into trial_dir (records, time series, plot, video) and return its record.
-    A trial that raises is recorded as failed with the exception; the caller goes on."""
+    A trial that raises is recorded as failed with the exception; the caller goes on.
+    progress: `run_trial`'s progress(t, duration) callback."""
     seeds = trial_seeds(cfg.seed, cfg.world.seed, spec.pose, spec.repeat)
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     record = {
@@ -86,7 +98,8 @@ def execute_trial(cfg: ExperimentConfig, spec: TrialSpec, trial_dir: Path, offse
             centre = cfg.world.start_region.center_m
             observer = VideoObserver(cfg.video, trial_dir, overview_target=(centre[0], centre[1], 0.0))
         result = run_trial(
-            cfg, spec.controller, spec.pose, seeds, (offsets["lateral"], offsets["dorsal"]), cache_dir, observer=observer
+            cfg, spec.controller, spec.pose, seeds, (offsets["lateral"], offsets["dorsal"]), cache_dir, observer=observer,
+            progress=progress,
         )
     except Exception as exc:  # a crashed trial is recorded, the batch goes on
         record.update(
@@ -156,7 +169,7 @@ def _host() -> dict:
 
 def _prebuild_world(cfg: ExperimentConfig, cache_dir: Path | None) -> dict:
     """Build (or load) the world recipe once in the parent so workers hit the cache."""
-    _, info = world_recipe(cfg.world, world_seed(cfg.seed, cfg.world.seed), cache_dir)
+    _, info = prepare_world(cfg.world, world_seed(cfg.seed, cfg.world.seed), cache_dir)
     return info
 
 
@@ -188,6 +201,21 @@ class _Progress:
             log.info("[%d/%d] %s (eta %.0f s)", self.done, self.total, text, eta)
             if record.get("status") == "failed":
                 log.info("    reason: %s", record.get("reason"))
+
+    def trial(self, trial_id: str):
+        """run_trial's progress(t, duration) callback for a trial run in this process: the
+        bar's postfix on a terminal, a log line every LOG_EVERY_S otherwise."""
+        if self.bar is None:
+            return ProgressLine(trial_id).trial
+        last = [-float("inf")]
+
+        def show(t: float, duration: float) -> None:
+            now = time.monotonic()
+            if now - last[0] >= 1.0:
+                last[0] = now
+                self.bar.set_postfix_str(f"{trial_id} {t:.0f}/{duration:.0f} s")
+
+        return show
 
     def close(self) -> None:
         if self.bar is not None:
@@ -289,10 +317,11 @@ def _execute(jobs: list[tuple], workers: int, progress: "_Progress", out_dir: Pa
     try:
         if workers == 1 or len(jobs) <= 1:
             for job in jobs:
-                progress.update(_run_one(job))
+                progress.update(_run_one(job, progress.trial(job[1].trial_id)))
         else:
             ctx = mp.get_context("spawn")
-            with ctx.Pool(processes=min(workers, len(jobs)), maxtasksperchild=RECYCLE_EVERY) as pool:
+            pool_args = dict(processes=min(workers, len(jobs)), maxtasksperchild=RECYCLE_EVERY, initializer=_ignore_sigint)
+            with ctx.Pool(**pool_args) as pool:
                 for record in pool.imap_unordered(_run_one, jobs, chunksize=1):
                     progress.update(record)
     except OSError as exc:
