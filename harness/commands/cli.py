@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -63,6 +64,10 @@ def _parser() -> argparse.ArgumentParser:
     cal = sub.add_parser("calibrate", help="measure (and cache) the absition friction offsets", description="Run NC on flat ground and print the friction offsets per plane.")
     cal.add_argument("config", type=Path, help="experiment YAML")
     cal.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a field")
+
+    for command in sub.choices.values():  # the global options also after the command (default: the global one)
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks and debug logs")
+        command.add_argument("--cache-dir", type=Path, default=argparse.SUPPRESS, help="world/calibration cache")
     return parser
 
 
@@ -77,7 +82,27 @@ def _size(text: str, option: str) -> tuple[int, int]:
 
 
 def _cache_dir(args) -> Path:
-    return args.cache_dir if args.cache_dir is not None else default_cache_dir()
+    """The cache folder, created when missing; an unwritable one is a one-line error."""
+    path = args.cache_dir if args.cache_dir is not None else default_cache_dir()
+    where = f"--cache-dir {path}" if args.cache_dir is not None else f"cache folder {path} (set --cache-dir or $HARNESS_CACHE_DIR)"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"{where}: cannot create it ({exc.strerror or exc})") from exc
+    if not path.is_dir() or not os.access(path, os.W_OK | os.X_OK):
+        raise HarnessError(f"{where}: not a writable folder")
+    return path
+
+
+def _check_world(cfg, path: Path) -> None:
+    """The world checks that need no simulation (e.g. whether the pegs fit, whether the start
+    region lies among the obstacles); a failure names the config file."""
+    from harness.worlds.kind import kind_of  # imports PyBullet, which only this check needs here
+
+    try:
+        kind_of(cfg.world).check(cfg.world)
+    except HarnessError as exc:
+        raise HarnessError(f"{path}: {exc}") from exc
 
 
 def cmd_validate(args) -> int:
@@ -85,6 +110,7 @@ def cmd_validate(args) -> int:
     for path in args.configs:
         try:
             cfg = load_experiment(path, args.overrides)
+            _check_world(cfg, path)
         except HarnessError as exc:
             print(f"harness: {exc}", file=sys.stderr)
             bad += 1
@@ -101,22 +127,34 @@ def cmd_run(args) -> int:
     from harness.experiment.batch import run_batch  # heavy: PyBullet, OpenCV, matplotlib
 
     cfg = load_experiment(args.config, args.overrides)
+    _check_world(cfg, args.config)
     if args.workers is not None and args.workers < 1:
         raise HarnessError(f"--workers: must be >= 1 (got {args.workers})")
     out = args.out if args.out is not None else Path("results") / cfg.name
-    return run_batch(
+    code = run_batch(
         cfg, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
         retry_failed=args.retry_failed, cache_dir=_cache_dir(args), plots=not args.no_trial_plots,
     )  # fmt: skip
+    print(f"results: {out}")
+    return code
 
 
 def cmd_preview(args) -> int:
     from harness.commands.preview import preview  # heavy: PyBullet and OpenCV
 
     cfg = load_experiment(args.config, args.overrides)
+    _check_world(cfg, args.config)
+    if args.seed is not None and args.seed < 0:
+        raise HarnessError(f"--seed {args.seed}: must be >= 0")
+    if args.out.is_dir():
+        raise HarnessError(f"--out {args.out}: is a folder; name the PNG file to write, e.g. {args.out / 'preview.png'}")
+    if args.out.suffix.lower() != ".png":
+        raise HarnessError(f"--out {args.out}: the preview is a PNG; name a file ending in .png")
     if not args.out.parent.is_dir():
         raise HarnessError(f"--out {args.out}: folder {args.out.parent} does not exist")
-    path = preview(cfg, args.out, _size(args.size, "--size"), args.seed, _cache_dir(args), with_snake="world" in _top_keys(args.config))
+    size = _size(args.size, "--size")
+    with_snake = "world" in _top_keys(args.config)
+    path = preview(cfg, args.out, size, args.seed, _cache_dir(args), with_snake=with_snake, source=args.config)
     print(path)
     return 0
 
@@ -128,6 +166,11 @@ def _top_keys(path: Path) -> set:
 def cmd_render(args) -> int:
     from harness.commands.rerender import render_trial  # heavy: PyBullet and OpenCV
 
+    if args.format == "png" and args.out is not None and args.out.suffix.lower() == ".png":
+        raise HarnessError(
+            f"--out {args.out}: png frames go into a folder (frame_000000.png, ...); "
+            f"name the folder, e.g. --out {args.out.with_suffix('')}"
+        )
     camera = None
     if args.camera:
         resolved = args.trial_dir.parent.parent / "config.resolved.yaml"
