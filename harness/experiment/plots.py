@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -31,29 +32,61 @@ def _save(fig, path: Path) -> None:
     atomic_write_bytes(path, buffer.getvalue())
 
 
+TITLE_CHARS_PER_INCH = 11
+"""Characters of a 9 pt title that fit in one inch of figure width, with a margin (a 9 pt
+DejaVu Sans character is about 0.07 in wide) [1/in]."""
+
+
 def velocity_plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
+    """Paper Fig. 5 (see `velocity_figure`) saved as a PNG at path."""
+    plt = _pyplot()
+    fig = velocity_figure(rows, summary, title)
+    _save(fig, path)
+    plt.close(fig)
+
+
+def velocity_figure(rows: list[dict], summary: dict, title: str):
     """Paper Fig. 5: per controller, a black bar per pose (mean of its repeats) and a red bar for
-    the mean over all trials with the standard deviation as error bar."""
+    the mean over all trials; error bars are the standard deviation over the trials of the bar
+    (drawn where a bar has 2 or more trials). The title is wrapped to the figure's width."""
     plt = _pyplot()
     poses = summary["poses"]
     names = list(summary["controllers"])
-    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(names) * (len(poses) + 1) / 6, 3.4))
+    fig_width = max(3.6, 1.6 + 1.4 * len(names) * (len(poses) + 1) / 6)
+    fig, ax = plt.subplots(figsize=(fig_width, 3.6))
     width = 0.8 / (len(poses) + 1)
     for i, name in enumerate(names):
         s = summary["controllers"][name]
         for j, p in enumerate(poses):
-            ax.bar(i + (j - len(poses) / 2) * width, s["per_pose"][p], width * 0.9, color="black")
+            ax.bar(
+                i + (j - len(poses) / 2) * width, s["per_pose"][p], width * 0.9, color="black",
+                yerr=_trial_std(rows, name, p), capsize=3, ecolor="grey",
+            )  # fmt: skip
         ax.bar(
             i + (len(poses) / 2) * width, s["mean"], width * 0.9, color="#d62728",
             yerr=s["std"] if math.isfinite(s["std"]) else None, capsize=3,
         )  # fmt: skip
     ax.set_xticks(range(len(names)), names)
     ax.set_ylabel("velocity [body lengths / min]")
-    ax.set_title(f"{title}: black = mean per pose, red = all trials (+- std)", fontsize=9)
+    chars = max(20, int(fig_width * TITLE_CHARS_PER_INCH))
+    heading = "\n".join(
+        textwrap.wrap(title, chars, break_on_hyphens=False)
+        + textwrap.wrap("black = mean per pose, red = all trials; error bars +- std over trials", chars)
+    )
+    fig.suptitle(heading, fontsize=9)  # centred on the figure, not on the axes beside the label
     ax.axhline(0, color="grey", lw=0.5)
     fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
+    return fig
+
+
+def _trial_std(rows: list[dict], controller: str, pose) -> float | None:
+    """Standard deviation (ddof 1) of the ok trials' velocities of (controller, pose), None for
+    fewer than 2 trials."""
+    v = [
+        float(r["velocity_bl_per_min"]) for r in rows
+        if r["controller"] == controller and r["pose"] == pose and r["status"] == "ok"
+    ]  # fmt: skip
+    return float(np.std(v, ddof=1)) if len(v) >= 2 else None
 
 
 def _shade_modes(ax, t: np.ndarray, mode: np.ndarray) -> None:
