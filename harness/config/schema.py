@@ -376,16 +376,32 @@ class ExperimentConfig(Strict):
     controllers: list[ControllerName] = Field(
         ["NC", "NDC", "PDC", "DS"], min_length=1, description="controller variants to compare"
     )
+    reference_controller: Optional[ControllerName] = Field(
+        None,
+        description="controller the others are compared with, pair by pair, in the tables; "
+        "null = NC when it is run, else the first of `controllers`",
+    )
     world: WorldConfig = Field(default_factory=FlatWorld, description="world (world.file names a world YAML)")
     snake: SnakeConfig = Field(default_factory=SnakeConfig, description="robot")
     controller: ControllerConfig = Field(default_factory=ControllerConfig, description="controller parameters")
     trial: TrialConfig = Field(default_factory=TrialConfig, description="trial design")
     video: VideoConfig = Field(default_factory=VideoConfig, description="video")
 
+    @property
+    def reference(self) -> str:
+        """The reference controller of the paired comparisons (see `reference_controller`)."""
+        if self.reference_controller is not None:
+            return self.reference_controller
+        return "NC" if "NC" in self.controllers else self.controllers[0]
+
     @model_validator(mode="after")
     def _check(self) -> "ExperimentConfig":
         if len(set(self.controllers)) != len(self.controllers):
             raise ValueError(f"controllers: duplicate names (got {self.controllers})")
+        if self.reference_controller is not None and self.reference_controller not in self.controllers:
+            raise ValueError(
+                f"reference_controller: must be one of controllers {self.controllers} (got {self.reference_controller})"
+            )
         if "DS" in self.controllers:
             for plane_name in ("lateral", "dorsal"):
                 plane: PlaneConfig = getattr(self.controller, plane_name)

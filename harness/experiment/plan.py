@@ -17,9 +17,12 @@ from harness.core.atomic import read_json
 from harness.core.errors import HarnessError
 
 RECORD_VERSION = 1
-HASH_EXCLUDE = {"name": True, "controllers": True, "video": True, "trial": {"poses", "repeats", "wall_time_limit_s"}}
-"""Config fields that do not change a trial's result: names, which trials exist, video, the
-wall-clock limit."""
+HASH_EXCLUDE = {
+    "name": True, "controllers": True, "reference_controller": True, "video": True,
+    "trial": {"poses", "repeats", "wall_time_limit_s"},
+}  # fmt: skip
+"""Config fields that do not change a trial's result: names, which trials exist, the reference
+of the tables, video, the wall-clock limit."""
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,11 @@
 """Results tables: `trials.csv` (one row per trial) and the paper's Fig. 5 as `summary.csv/.md`.
 
 The summary is computed from `trials.csv` alone, so committed tables can be regenerated from a
-committed `trials.csv` without the trial folders (`harness table DIR`).
+committed `trials.csv` without the trial folders (`harness table DIR`). Besides the Fig. 5
+numbers, every controller is compared pair by pair with the reference controller
+(`reference_controller`, default NC; `stats.paired_comparisons`): paired n, mean difference and
+its 95 % interval, wins/pairs, pose spread difference and its interval, with the method note
+under the Markdown table. The bootstrap is seeded, so regenerating gives the same bytes.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from harness.core.errors import HarnessError
 from harness.core.names import CONTROLLERS
 from harness.experiment.plan import plan_trials
 from harness.experiment.plots import velocity_plot
+from harness.experiment.stats import METHOD_NOTE, PairedComparison, paired_comparisons
 
 TRIAL_COLUMNS = [
     "trial_id", "world", "world_seed", "controller", "pose", "repeat", "duration_s",
@@ -28,6 +33,11 @@ TRIAL_COLUMNS = [
     "config_hash",
 ]  # fmt: skip
 CONTROLLER_ORDER = list(CONTROLLERS)
+PAIRED_COLUMNS = [
+    "reference", "paired_n", "diff_mean", "diff_ci_low", "diff_ci_high", "wins",
+    "spread_diff", "spread_diff_ci_low", "spread_diff_ci_high",
+]  # fmt: skip
+"""Columns of the paired comparison with the reference, in summary.csv and points.csv."""
 
 
 def row_from_record(record: dict) -> dict:
@@ -102,10 +112,33 @@ def _controllers(rows: list[dict]) -> list[str]:
     return [c for c in CONTROLLER_ORDER if c in present] + sorted(present - set(CONTROLLER_ORDER))
 
 
-def summarize(rows: list[dict]) -> dict:
-    """Fig. 5 as numbers: per controller, mean velocity per pose, mean and std over trials."""
+def default_reference(rows: list[dict]) -> str:
+    """NC when the rows hold it, else the first controller in the table's order."""
+    names = _controllers(rows)
+    return "NC" if "NC" in names else names[0]
+
+
+def paired_by_controller(rows: list[dict], reference: str, names: list[str]) -> dict[str, PairedComparison]:
+    """controller -> its paired comparison with the reference ({} when the reference has no rows)."""
+    if reference not in {r["controller"] for r in rows}:
+        return {}
+    return {c.controller: c for c in paired_comparisons(rows, reference, names)}
+
+
+def paired_cells(comparison: PairedComparison | None) -> dict:
+    """The PAIRED_COLUMNS of one controller (empty when there is no comparison)."""
+    if comparison is None:
+        return {key: None for key in PAIRED_COLUMNS}
+    return {key: getattr(comparison, key) for key in PAIRED_COLUMNS}
+
+
+def summarize(rows: list[dict], reference: str | None = None) -> dict:
+    """Fig. 5 as numbers: per controller, mean velocity per pose, mean and std over trials, and
+    the paired comparison with `reference` (default: `default_reference`)."""
     poses = sorted({r["pose"] for r in rows})
-    summary = {"poses": poses, "controllers": {}}
+    reference = reference or default_reference(rows)
+    paired = paired_by_controller(rows, reference, _controllers(rows))
+    summary = {"poses": poses, "reference": reference, "controllers": {}}
     for name in _controllers(rows):
         mine = [r for r in rows if r["controller"] == name]
         ok = [r for r in mine if r["status"] == "ok"]
@@ -124,6 +157,7 @@ def summarize(rows: list[dict]) -> dict:
             "best_pose": float(pose_means.max()) if pose_means.size else math.nan,
             "n_ok": len(ok),
             "n_failed": len(mine) - len(ok),
+            "paired": paired.get(name),
         }
     return summary
 
@@ -132,9 +166,30 @@ def _num(v: float) -> str:
     return f"{v:.2f}" if math.isfinite(v) else "n/a"
 
 
+def interval_text(mean: float, low: float, high: float) -> str:
+    """`+0.12 [-0.05, +0.30]`, or `n/a` when undefined."""
+    if not math.isfinite(mean):
+        return "n/a"
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return f"{mean:+.2f}"
+    return f"{mean:+.2f} [{low:+.2f}, {high:+.2f}]"
+
+
+def paired_markdown_cells(comparison: PairedComparison | None) -> list[str]:
+    """difference [CI], wins/pairs, spread difference [CI] of one controller."""
+    if comparison is None:
+        return ["n/a", "n/a", "n/a"]
+    c = comparison
+    return [
+        interval_text(c.diff_mean, c.diff_ci_low, c.diff_ci_high),
+        f"{c.wins}/{c.paired_n}",
+        interval_text(c.spread_diff, c.spread_diff_ci_low, c.spread_diff_ci_high),
+    ]
+
+
 def summary_csv_text(summary: dict) -> str:
     poses = summary["poses"]
-    header = ["controller"] + [f"pose_{p}" for p in poses] + ["mean", "std", "pose_spread", "worst_pose", "best_pose", "n_ok", "n_failed"]
+    header = ["controller"] + [f"pose_{p}" for p in poses] + ["mean", "std", "pose_spread", "worst_pose", "best_pose", "n_ok", "n_failed"] + PAIRED_COLUMNS
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(header)
@@ -142,24 +197,31 @@ def summary_csv_text(summary: dict) -> str:
         writer.writerow(
             [name] + [_fmt(s["per_pose"][p]) for p in poses]
             + [_fmt(s[k]) for k in ("mean", "std", "pose_spread", "worst_pose", "best_pose", "n_ok", "n_failed")]
+            + [_fmt(v) for v in paired_cells(s["paired"]).values()]
         )
     return buffer.getvalue()
 
 
 def summary_markdown(summary: dict, title: str) -> str:
     poses = summary["poses"]
+    reference = summary["reference"]
     lines = [
         f"### {title}: velocity of the geometric centre [body lengths / min]",
         "",
         "Mean over the repeats of each initial pose; mean and standard deviation over all trials; "
-        "pose spread = standard deviation of the pose means.",
+        "pose spread = standard deviation of the pose means. "
+        f"Paired with {reference}: mean difference with its 95 % interval, wins/pairs, and the "
+        "pose spread difference with its 95 % interval.",
         "",
-        "| controller | " + " | ".join(f"pose {p}" for p in poses) + " | mean | std | pose spread | trials ok | failed |",
-        "|---|" + "---:|" * (len(poses) + 5),
+        "| controller | " + " | ".join(f"pose {p}" for p in poses)
+        + f" | mean | std | pose spread | trials ok | failed | diff vs {reference} [95 % CI] | wins/pairs | spread diff vs {reference} [95 % CI] |",
+        "|---|" + "---:|" * (len(poses) + 8),
     ]
     for name, s in summary["controllers"].items():
         cells = [_num(s["per_pose"][p]) for p in poses] + [_num(s["mean"]), _num(s["std"]), _num(s["pose_spread"]), str(s["n_ok"]), str(s["n_failed"])]
+        cells += paired_markdown_cells(s["paired"])
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", METHOD_NOTE]
     return "\n".join(lines) + "\n"
 
 
@@ -179,7 +241,7 @@ def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
     if not csv_path.exists():
         raise HarnessError(f"{out_dir}: no trial records (trials/*/trial.json) and no trials.csv")
     rows = read_trials_csv(csv_path)
-    summary = summarize(rows)
+    summary = summarize(rows, cfg.reference if cfg is not None else None)
     title = cfg.name if cfg is not None and cfg.name else out_dir.name
     markdown = summary_markdown(summary, title)
     atomic_write_text(out_dir / "summary.csv", summary_csv_text(summary))

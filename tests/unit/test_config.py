@@ -35,6 +35,7 @@ EXPECTED = {
     "no_controllers.yaml": "controllers: list should have at least 1 item",
     "pegs_overlap.yaml": "world.min_spacing_m: must exceed diameter_m",
     "rates_not_divisible.yaml": "trial.control_rate_hz: must divide physics_rate_hz",
+    "reference_not_run.yaml": "reference_controller: must be one of controllers ['NC', 'DS'] (got PDC)",
     "section_not_mapping.yaml": "trial: input should be a valid dictionary",
     "tab_indent.yaml": "line 3: invalid YAML",
     "top_level_list.yaml": "top level must be a mapping",
