@@ -3,7 +3,8 @@
 Layout of a run folder (results/<experiment>/ or --out):
 
     config.resolved.yaml      every field explicit; `harness run` accepts it as is
-    manifest.json             git commit, versions, host, times, counts, calibration
+    manifest.json             git commit, versions, host, times, counts, calibration, executor
+                              (manifest.shard-I-of-N.json for one shard of the run)
     trials.csv, summary.csv, summary.md, fig5_velocity.png
     trials/<trial_id>/trial.json, timeseries.npz, absition.png, video.mp4, frames.npz
 
@@ -14,6 +15,11 @@ from vertices (4.1 MiB per 350-rock build when rocks were built that way). Froze
 read from OBJ files and no longer grow a process (0.0 MiB per build, measured over 8 builds of a
 350-rock pile), but loose rocks still use vertices, so workers are still recycled. Each trial owns
 its seeds and client, so results do not depend on the number of workers or their order.
+
+Where the trials run is an executor (`executors.py`: this process, local workers, Ray); a
+`--shard I/N` runs the I-th of N disjoint slices of the planned trials (`plan.Shard`) into the
+same layout, under a per-shard lock of the folder (`lock.py`); whichever shard finishes writes
+the tables from whatever trials are there.
 """
 
 from __future__ import annotations
@@ -21,7 +27,6 @@ from __future__ import annotations
 import datetime as dt
 import errno
 import logging
-import multiprocessing as mp
 import os
 import platform
 import shutil
@@ -36,7 +41,9 @@ from harness.config.schema import ExperimentConfig
 from harness.core.atomic import atomic_write_json, atomic_write_npz, atomic_write_text, read_json
 from harness.core.errors import HarnessError
 from harness.core.seeds import trial_seeds, world_seed
-from harness.experiment.plan import TrialSpec, check_same_experiment, config_hash, is_finished, plan_trials
+from harness.experiment.executors import JobFailed, make_executor
+from harness.experiment.lock import FolderLock, folder_exclusive
+from harness.experiment.plan import Shard, TrialSpec, check_same_experiment, config_hash, is_finished, manifest_name, plan_trials
 from harness.experiment.plots import absition_plot
 from harness.experiment.tables import write_tables
 from harness.experiment.video import VideoObserver
@@ -120,6 +127,30 @@ def execute_trial(cfg: ExperimentConfig, spec: TrialSpec, trial_dir: Path, offse
     return record
 
 
+def record_job_failure(failure: JobFailed) -> dict:
+    """The failed record of a job whose worker died (or that raised outside execute_trial),
+    written to its trial.json as execute_trial would have."""
+    cfg_data, spec, out_dir, *_ = failure.job
+    cfg = ExperimentConfig.model_validate(cfg_data)
+    record = {
+        "trial_id": spec.trial_id,
+        "controller": spec.controller,
+        "pose": spec.pose,
+        "repeat": spec.repeat,
+        "world": cfg.world.type,
+        "config_hash": config_hash(cfg, spec),
+        "status": "failed",
+        "reason": failure.reason,
+        "error": failure.error,
+        "metrics": {},
+        "pose_record": None,
+        "video": None,
+        "finished": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+    atomic_write_json(Path(out_dir) / "trials" / spec.trial_id / "trial.json", record)
+    return record
+
+
 # ----------------------------------------------------------------------------- parent side ---
 def _git_commit() -> str | None:
     try:
@@ -160,11 +191,13 @@ def _prebuild_world(cfg: ExperimentConfig, cache_dir: Path | None) -> dict:
     return info
 
 
-class _Progress:
-    """tqdm bar with ETA on a terminal; plain log lines otherwise."""
+class Progress:
+    """tqdm bar with ETA on a terminal; plain log lines otherwise. `labels`: config hash ->
+    the name to show for that trial (a sweep shows point/trial)."""
 
-    def __init__(self, total: int, initial: int):
+    def __init__(self, total: int, initial: int, labels: dict[str, str] | None = None):
         self.total, self.done = total, initial
+        self.labels = labels or {}
         self.bar = None
         if sys.stderr.isatty():
             from tqdm import tqdm
@@ -178,7 +211,8 @@ class _Progress:
         self.ran += 1
         status = record.get("status")
         vel = (record.get("metrics") or {}).get("velocity_bl_per_min")
-        text = f"{record['trial_id']} {status}" + (f" {vel:.2f} BL/min" if isinstance(vel, float) else "")
+        name = self.labels.get(record.get("config_hash"), record["trial_id"])
+        text = f"{name} {status}" + (f" {vel:.2f} BL/min" if isinstance(vel, float) else "")
         if self.bar is not None:
             self.bar.set_postfix_str(text)
             self.bar.update(1)
@@ -194,6 +228,59 @@ class _Progress:
             self.bar.close()
 
 
+def prepare_experiment(cfg: ExperimentConfig, cache_dir: Path | None) -> dict:
+    """Build (or load) the world and calibrate: {"world_info", "offsets"}. Done before anything
+    is written, so an impossible world leaves no results folder behind."""
+    world_info = _prebuild_world(cfg, cache_dir)
+    offsets = friction_offsets(cfg, cache_dir)
+    log.info("friction offsets: lateral %.4f rad (%s), dorsal %.4f rad (%s)", offsets["lateral"], offsets["source"]["lateral"], offsets["dorsal"], offsets["source"]["dorsal"])
+    return {"world_info": world_info, "offsets": offsets}
+
+
+def now_text() -> str:
+    return dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def common_manifest(started: str, workers: int, shard: Shard | None) -> dict:
+    """The manifest fields of every run and sweep: code, versions, host, times, shard, argv."""
+    return {
+        "git_commit": _git_commit(),
+        "versions": _versions(),
+        "host": _host(),
+        "started": started,
+        "finished": None,
+        "workers": workers,
+        "shard": None if shard is None else {"index": shard.index, "count": shard.count, "rule": "planned position modulo count"},
+        "argv": sys.argv,
+    }
+
+
+def run_manifest(cfg: ExperimentConfig, setup: dict, common: dict, planned: int, todo: int) -> dict:
+    """The manifest of one run folder (a run, or one point of a sweep)."""
+    return {
+        "experiment": cfg.name,
+        **common,
+        "trials": {"planned": planned, "skipped_finished": planned - todo, "to_run": todo},
+        "world": {"type": cfg.world.type, "seed": world_seed(cfg.seed, cfg.world.seed), "build": setup["world_info"]},
+        "friction_offsets": setup["offsets"],
+    }
+
+
+def trial_jobs(cfg: ExperimentConfig, specs: list[TrialSpec], out_dir: Path, offsets: dict, cache_dir: Path | None, plots: bool) -> list[tuple]:
+    """The worker jobs (`_run_one`'s argument) of these trials."""
+    cfg_data = cfg.model_dump(mode="json")
+    return [(cfg_data, spec, str(out_dir), offsets, str(cache_dir) if cache_dir else None, plots) for spec in specs]
+
+
+def locked_tables(out_dir: Path, cfg: ExperimentConfig) -> dict:
+    """write_tables under the folder's flock, so the last shard to finish writes every trial."""
+    try:
+        with folder_exclusive(out_dir):
+            return write_tables(out_dir, cfg)
+    except OSError as exc:
+        raise HarnessError(f"{out_dir}: cannot write the tables ({exc.strerror or exc}); trials are kept") from exc
+
+
 def run_batch(
     cfg: ExperimentConfig,
     out_dir: Path,
@@ -203,53 +290,49 @@ def run_batch(
     retry_failed: bool = False,
     cache_dir: Path | None = None,
     plots: bool = True,
+    executor: str = "local",
+    ray_address: str | None = None,
+    shard: Shard | None = None,
 ) -> int:
-    """Run every trial of cfg into out_dir. Returns the exit code: 0 all ok, 1 some failed."""
-    started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+    """Run every trial of cfg (or of one shard) into out_dir. Returns the exit code: 0 all ok,
+    1 some failed."""
+    started = now_text()
     out_dir = Path(out_dir)
     workers = max(1, workers or os.cpu_count() or 1)
     if not fresh:
         check_same_experiment(cfg, out_dir)
-    # Build the world and calibrate before anything is written: an impossible world leaves no
-    # results folder behind.
-    world_info = _prebuild_world(cfg, cache_dir)
-    offsets = friction_offsets(cfg, cache_dir)
-    log.info("friction offsets: lateral %.4f rad (%s), dorsal %.4f rad (%s)", offsets["lateral"], offsets["source"]["lateral"], offsets["dorsal"], offsets["source"]["dorsal"])
-    _prepare_folder(cfg, out_dir, fresh)
-    specs = plan_trials(cfg, video)
-    todo = _unfinished(cfg, specs, out_dir, retry_failed)
-    skipped = len(specs) - len(todo)
-    if skipped:
-        log.info("resume: %d of %d trials already finished, %d to run", skipped, len(specs), len(todo))
-    manifest = {
-        "experiment": cfg.name,
-        "git_commit": _git_commit(),
-        "versions": _versions(),
-        "host": _host(),
-        "started": started,
-        "finished": None,
-        "workers": workers,
-        "trials": {"planned": len(specs), "skipped_finished": skipped, "to_run": len(todo)},
-        "world": {"type": cfg.world.type, "seed": world_seed(cfg.seed, cfg.world.seed), "build": world_info},
-        "friction_offsets": offsets,
-        "argv": sys.argv,
-    }
-    atomic_write_json(out_dir / "manifest.json", manifest)
+    setup = prepare_experiment(cfg, cache_dir)
+    with FolderLock(out_dir, shard):
+        planned = plan_trials(cfg, video)
+        specs = planned if shard is None else shard.select(planned)
+        prepare_folder(cfg, out_dir, fresh, None if shard is None else specs)
+        todo = unfinished_trials(cfg, specs, out_dir, retry_failed)
+        skipped = len(specs) - len(todo)
+        if skipped:
+            log.info("resume: %d of %d trials already finished, %d to run", skipped, len(specs), len(todo))
+        manifest = run_manifest(cfg, setup, common_manifest(started, workers, shard), len(specs), len(todo))
+        manifest_path = out_dir / manifest_name(shard)
+        atomic_write_json(manifest_path, manifest)
 
-    cfg_data = cfg.model_dump(mode="json")
-    jobs = [(cfg_data, spec, str(out_dir), offsets, str(cache_dir) if cache_dir else None, plots) for spec in todo]
-    wall0 = time.perf_counter()
-    _execute(jobs, workers, _Progress(len(specs), skipped), out_dir)
-    try:
-        table = write_tables(out_dir, cfg)
-    except OSError as exc:
-        raise HarnessError(f"{out_dir}: cannot write the tables ({exc.strerror or exc}); trials are kept") from exc
-    manifest["finished"] = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-    manifest["wall_s"] = time.perf_counter() - wall0
-    manifest["trials"].update(table["counts"])
-    atomic_write_json(out_dir / "manifest.json", manifest)
+        jobs = trial_jobs(cfg, todo, out_dir, setup["offsets"], cache_dir, plots)
+        wall0 = time.perf_counter()
+        executor_used = make_executor_for(executor, workers, ray_address, len(jobs))
+        try:
+            manifest["executor"] = run_jobs(jobs, executor_used, Progress(len(specs), skipped), out_dir)
+        finally:
+            if executor_used is not None:
+                executor_used.close()
+        table = locked_tables(out_dir, cfg)
+        manifest["finished"] = now_text()
+        manifest["wall_s"] = time.perf_counter() - wall0
+        manifest["trials"].update(table["counts"])
+        atomic_write_json(manifest_path, manifest)
     print(table["markdown"])
-    failed = table["failed"]
+    return report_failed(table["failed"])
+
+
+def report_failed(failed: list[tuple[str, str]]) -> int:
+    """List the failed trials on stderr; the exit code (1 when any failed)."""
     if failed:
         print(f"\n{len(failed)} trial(s) failed:", file=sys.stderr)
         for trial, reason in failed:
@@ -258,11 +341,16 @@ def run_batch(
     return 0
 
 
-def _prepare_folder(cfg: ExperimentConfig, out_dir: Path, fresh: bool) -> None:
-    """Create out_dir (emptying its trials with fresh) and write the resolved config."""
+def prepare_folder(cfg: ExperimentConfig, out_dir: Path, fresh: bool, only: list[TrialSpec] | None = None) -> None:
+    """Create out_dir and write the resolved config. With fresh, empty its trials, or with `only`
+    (one shard's trials) remove just those trials' folders and leave the other shards' alone."""
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
-        if fresh and (out_dir / "trials").exists():
+        if fresh and only is not None:
+            log.info("--fresh: removing this shard's %d trial folders in %s", len(only), out_dir / "trials")
+            for spec in only:
+                shutil.rmtree(out_dir / "trials" / spec.trial_id, ignore_errors=True)
+        elif fresh and (out_dir / "trials").exists():
             log.info("--fresh: removing %s", out_dir / "trials")
             shutil.rmtree(out_dir / "trials")
         atomic_write_text(out_dir / "config.resolved.yaml", dump_resolved(cfg))
@@ -270,7 +358,7 @@ def _prepare_folder(cfg: ExperimentConfig, out_dir: Path, fresh: bool) -> None:
         raise HarnessError(f"{out_dir}: cannot write results ({exc.strerror or exc})") from exc
 
 
-def _unfinished(cfg: ExperimentConfig, specs: list[TrialSpec], out_dir: Path, retry_failed: bool) -> list[TrialSpec]:
+def unfinished_trials(cfg: ExperimentConfig, specs: list[TrialSpec], out_dir: Path, retry_failed: bool) -> list[TrialSpec]:
     """The specs whose trial is not finished under this config (resume)."""
     todo = []
     for spec in specs:
@@ -284,20 +372,24 @@ def _unfinished(cfg: ExperimentConfig, specs: list[TrialSpec], out_dir: Path, re
     return todo
 
 
-def _execute(jobs: list[tuple], workers: int, progress: "_Progress", out_dir: Path) -> None:
-    """Run the jobs, in this process or in a pool of spawned, recycled workers."""
+def make_executor_for(kind: str, workers: int, ray_address: str | None, jobs: int):
+    """The executor of `jobs` trial jobs; None when there are none (no Ray started for nothing)."""
+    return make_executor(kind, workers, ray_address, RECYCLE_EVERY, jobs) if jobs else None
+
+
+def run_jobs(jobs: list[tuple], executor, progress: Progress, out_dir: Path) -> dict | None:
+    """Run the trial jobs on the executor (the caller closes it); a job whose worker died
+    becomes a failed trial record. Returns the executor's description for the manifest."""
+    if executor is None:
+        progress.close()
+        return None
     try:
-        if workers == 1 or len(jobs) <= 1:
-            for job in jobs:
-                progress.update(_run_one(job))
-        else:
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(processes=min(workers, len(jobs)), maxtasksperchild=RECYCLE_EVERY) as pool:
-                for record in pool.imap_unordered(_run_one, jobs, chunksize=1):
-                    progress.update(record)
+        for result in executor.imap_unordered(_run_one, jobs):
+            progress.update(record_job_failure(result) if isinstance(result, JobFailed) else result)
     except OSError as exc:
         if exc.errno == errno.ENOSPC:
             raise HarnessError(f"{out_dir}: disk full; finished trials are kept, rerun to resume") from exc
         raise
     finally:
         progress.close()
+    return executor.describe()

@@ -8,8 +8,10 @@ results (even in the last bits), so that resume never mixes trials of old and ne
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence, TypeVar
 
 from harness.config.load import canonical_hash, load_experiment
 from harness.config.schema import ExperimentConfig
@@ -32,6 +34,51 @@ class TrialSpec:
     pose: int
     repeat: int
     video: bool
+
+
+T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class Shard:
+    """The `index`-th of `count` disjoint slices of a planned trial list (`--shard I/N`).
+
+    A shard takes the planned items whose position in the list is `index` modulo `count`: the
+    list is deterministic (`plan_trials`, and for a sweep its points in order, each point's
+    trials in plan order), so shards of the same config or sweep are disjoint, together hold every
+    trial, and differ in size by at most one."""
+
+    index: int
+    count: int
+
+    @property
+    def label(self) -> str:
+        """`shard-I-of-N`, in the names of the shard's manifest and lock."""
+        return f"shard-{self.index}-of-{self.count}"
+
+    def select(self, items: Sequence[T]) -> list[T]:
+        return [item for position, item in enumerate(items) if position % self.count == self.index]
+
+
+_SHARD = re.compile(r"^\s*(\d+)\s*/\s*(\d+)\s*$")
+
+
+def parse_shard(text: str | None) -> Shard | None:
+    """`I/N` (0 <= I < N) as a Shard; None for no text and for `0/1` (the whole list)."""
+    if text is None:
+        return None
+    match = _SHARD.match(text)
+    if not match:
+        raise HarnessError(f"--shard {text}: expected I/N, e.g. 0/2 (the first of two shards)")
+    index, count = int(match.group(1)), int(match.group(2))
+    if count < 1 or index >= count:
+        raise HarnessError(f"--shard {text}: need 0 <= I < N (got I={index}, N={count})")
+    return None if count == 1 else Shard(index, count)
+
+
+def manifest_name(shard: Shard | None) -> str:
+    """`manifest.json`, or `manifest.shard-I-of-N.json` for one shard of a run."""
+    return "manifest.json" if shard is None else f"manifest.{shard.label}.json"
 
 
 def trial_id(controller: str, pose: int, repeat: int) -> str:

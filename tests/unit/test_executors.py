@@ -1,0 +1,57 @@
+"""Executors: every job yields one result, a raising job and a dying worker are reported as
+JobFailed while the others go on, and workers are recycled. (The spawned workers import this
+module, so it imports little.)"""
+
+from __future__ import annotations
+
+import os
+
+from harness.experiment.executors import JobFailed, LocalExecutor, SerialExecutor, make_executor
+
+
+def square_or_fail(x: int) -> int:
+    """A job: x squared; 2 raises, 5 kills its worker process."""
+    if x == 2:
+        raise ValueError("two is not welcome")
+    if x == 5:
+        os._exit(3)
+    return x * x
+
+
+def worker_pid(x: int) -> tuple[int, int]:
+    return x, os.getpid()
+
+
+def test_serial_executor_reports_an_exception_and_goes_on():
+    results = list(SerialExecutor().imap_unordered(square_or_fail, [0, 1, 2, 3]))
+    assert results[:2] == [0, 1] and results[3] == 9
+    failed = results[2]
+    assert isinstance(failed, JobFailed) and failed.job == 2
+    assert failed.reason == "exception: ValueError: two is not welcome" and "Traceback" in failed.error
+
+
+def test_local_executor_isolates_exceptions_and_dead_workers():
+    results = list(LocalExecutor(workers=2, recycle_every=3).imap_unordered(square_or_fail, range(8)))
+    assert len(results) == 8
+    values = sorted(r for r in results if not isinstance(r, JobFailed))
+    assert values == [0, 1, 9, 16, 36, 49]
+    failures = {r.job: r for r in results if isinstance(r, JobFailed)}
+    assert set(failures) == {2, 5}
+    assert failures[2].reason.startswith("exception: ValueError") and "Traceback" in failures[2].error
+    assert failures[5].reason == "worker process died (exit code 3)"
+
+
+def test_local_executor_recycles_its_workers():
+    results = list(LocalExecutor(workers=2, recycle_every=2).imap_unordered(worker_pid, range(9)))
+    assert sorted(x for x, _ in results) == list(range(9))
+    pids = [pid for _, pid in results]
+    assert os.getpid() not in pids
+    assert max(pids.count(pid) for pid in set(pids)) <= 2
+    assert len(set(pids)) >= 5
+
+
+def test_one_worker_or_one_job_runs_in_this_process():
+    assert isinstance(make_executor("local", 1, None, 4, jobs=10), SerialExecutor)
+    assert isinstance(make_executor("local", 4, None, 4, jobs=1), SerialExecutor)
+    local = make_executor("local", 8, None, 4, jobs=3)
+    assert isinstance(local, LocalExecutor) and local.workers == 3
