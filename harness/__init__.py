@@ -10,8 +10,8 @@ The package is layered; each layer imports only from the layers below it (a test
    module per kind);
 3. simulation: `harness.sim` (scene assembly, one trial, the time series, the metrics,
    calibration);
-4. experiment: `harness.experiment` (planning and running batches, records, tables, statistics,
-   plots, video);
+4. experiment: `harness.experiment` (planning and running batches and sweeps, executors,
+   folder locks, records, tables, statistics, plots, video);
 5. commands: `harness.commands` (the `harness` command line, preview, re-rendering).
 
 docs/ARCHITECTURE.md says where each kind of change goes; docs/MODEL.md documents the model.

@@ -1,4 +1,4 @@
-"""The `harness` command: run, validate, preview, render, table, calibrate.
+"""The `harness` command: run, sweep, validate, preview, render, table, calibrate.
 
 User errors print one line, `harness: FILE: FIELD: problem`, and exit 2, without a traceback
 (`--debug` shows one). A batch with failed trials exits 1.
@@ -36,6 +36,17 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--fresh", action="store_true", help="delete this experiment's finished trials and start over")
     run.add_argument("--retry-failed", action="store_true", help="rerun trials recorded as failed")
     run.add_argument("--no-trial-plots", action="store_true", help="skip the per-trial absition plots")
+    _add_distribution_options(run)
+
+    swp = sub.add_parser("sweep", help="run a sweep over config keys", description="Run every point of a sweep file (base experiment x grid x zip of --set keys), all trials through one pool; resumes by default.")
+    swp.add_argument("sweep", type=Path, help="sweep YAML (name, base, set, grid, zip)")
+    swp.add_argument("--out", type=Path, default=None, help="results folder (default: results/<sweep name>)")
+    swp.add_argument("--workers", type=int, default=None, help="parallel workers (default: one per core; with a Ray address: the cluster's CPUs)")
+    swp.add_argument("--no-video", action="store_true", help="record no video")
+    swp.add_argument("--fresh", action="store_true", help="delete the sweep's finished trials and start over")
+    swp.add_argument("--dry-run", action="store_true", help="print the points and trial counts, run nothing")
+    swp.add_argument("--no-trial-plots", action="store_true", help="skip the per-trial absition plots")
+    _add_distribution_options(swp)
 
     val = sub.add_parser("validate", help="check configs and print the resolved config", description="Load and check configs; exit 0 if all are valid, 2 otherwise.")
     val.add_argument("configs", type=Path, nargs="+", help="experiment or world YAML files")
@@ -56,14 +67,34 @@ def _parser() -> argparse.ArgumentParser:
     ren.add_argument("--format", choices=["mp4", "webm", "png"], default=None, help="output format (default: the original)")
     ren.add_argument("--out", type=Path, default=None, help="output file (default: TRIAL_DIR/render.<ext>)")
 
-    tab = sub.add_parser("table", help="regenerate and print the summary of a results folder", description="Rebuild trials.csv (from trial records, when present), summary.csv/.md and the Fig. 5 plot.")
-    tab.add_argument("results", type=Path, help="a results folder")
+    tab = sub.add_parser("table", help="regenerate and print the summary of a results folder", description="Rebuild trials.csv (from trial records, when present), summary.csv/.md and the Fig. 5 plot; for a sweep folder also points.csv, trials.csv, summary.md and the sweep plot.")
+    tab.add_argument("results", type=Path, help="a results folder (of a run or a sweep)")
     tab.add_argument("--no-plot", action="store_true", help="do not redraw the Fig. 5 plot")
 
     cal = sub.add_parser("calibrate", help="measure (and cache) the absition friction offsets", description="Run NC on flat ground and print the friction offsets per plane.")
     cal.add_argument("config", type=Path, help="experiment YAML")
     cal.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a field")
     return parser
+
+
+def _add_distribution_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--executor", choices=["local", "ray"], default="local", help="where trials run: local worker processes (default) or Ray")
+    parser.add_argument("--ray-address", default=None, metavar="ADDR", help="an existing Ray cluster (with --executor ray; default: start Ray locally)")
+    parser.add_argument("--shard", default=None, metavar="I/N", help="run only the I-th of N disjoint slices of the trials (planned position modulo N)")
+
+
+def _distribution(args) -> dict:
+    """--executor, --ray-address and --shard, checked (one-line errors before anything runs)."""
+    from harness.experiment.executors import import_ray  # heavy: Ray, only when asked for
+    from harness.experiment.plan import parse_shard
+
+    if args.workers is not None and args.workers < 1:
+        raise HarnessError(f"--workers: must be >= 1 (got {args.workers})")
+    if args.ray_address and args.executor != "ray":
+        raise HarnessError("--ray-address: only with --executor ray")
+    if args.executor == "ray":
+        import_ray()
+    return {"executor": args.executor, "ray_address": args.ray_address, "shard": parse_shard(args.shard)}
 
 
 def _size(text: str, option: str) -> tuple[int, int]:
@@ -101,12 +132,28 @@ def cmd_run(args) -> int:
     from harness.experiment.batch import run_batch  # heavy: PyBullet, OpenCV, matplotlib
 
     cfg = load_experiment(args.config, args.overrides)
-    if args.workers is not None and args.workers < 1:
-        raise HarnessError(f"--workers: must be >= 1 (got {args.workers})")
+    distribution = _distribution(args)
     out = args.out if args.out is not None else Path("results") / cfg.name
     return run_batch(
         cfg, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
-        retry_failed=args.retry_failed, cache_dir=_cache_dir(args), plots=not args.no_trial_plots,
+        retry_failed=args.retry_failed, cache_dir=_cache_dir(args), plots=not args.no_trial_plots, **distribution,
+    )  # fmt: skip
+
+
+def cmd_sweep(args) -> int:
+    from harness.experiment.sweep_spec import describe, load_sweep
+
+    sweep = load_sweep(args.sweep)
+    distribution = _distribution(args)
+    if args.dry_run:
+        print(describe(sweep), end="")
+        return 0
+    from harness.experiment.sweep import run_sweep  # heavy: PyBullet, OpenCV, matplotlib
+
+    out = args.out if args.out is not None else Path("results") / sweep.name
+    return run_sweep(
+        sweep, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
+        cache_dir=_cache_dir(args), plots=not args.no_trial_plots, **distribution,
     )  # fmt: skip
 
 
@@ -145,14 +192,9 @@ def cmd_render(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from harness.experiment.tables import write_tables  # heavy: matplotlib
+    from harness.experiment.sweep import rebuild_tables  # heavy: matplotlib
 
-    if not args.results.is_dir():
-        raise HarnessError(f"{args.results}: no such results folder")
-    resolved = args.results / "config.resolved.yaml"
-    cfg = load_experiment(resolved) if resolved.exists() else None
-    table = write_tables(args.results, cfg, plot=not args.no_plot)
-    print(table["markdown"])
+    print(rebuild_tables(args.results, plot=not args.no_plot))
     return 0
 
 
@@ -170,6 +212,7 @@ def cmd_calibrate(args) -> int:
 
 COMMANDS = {
     "run": cmd_run,
+    "sweep": cmd_sweep,
     "validate": cmd_validate,
     "preview": cmd_preview,
     "render": cmd_render,

@@ -93,3 +93,91 @@ def absition_plot(ts: TrialSeries, cfg, controller: str, path: Path, title: str 
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
+
+
+def _excludes_zero(low: float, high: float) -> bool:
+    return math.isfinite(low) and math.isfinite(high) and (low > 0 or high < 0)
+
+
+def _axis_values(points: list[dict], key: str) -> list:
+    """The distinct values of a swept key, in order of first appearance."""
+    out: list = []
+    for p in points:
+        value = p["values"].get(key)
+        if value not in out:
+            out.append(value)
+    return out
+
+
+def _label(value) -> str:
+    if isinstance(value, float) and value.is_integer():
+        return str(int(value))
+    return str(value)
+
+
+def sweep_plot(points: list[dict], keys: list[str], path: Path, title: str) -> None:
+    """The paired difference controller - reference per point of a sweep, one panel per
+    controller: for one swept key a line with the 95 % intervals as error bars (filled markers:
+    the interval excludes zero), for two a heat map of the mean difference (a star: the interval
+    excludes zero). `points`: dicts with values {key: value}, controller, reference, diff_mean,
+    diff_ci_low, diff_ci_high [BL/min]."""
+    plt = _pyplot()
+    controllers = list(dict.fromkeys(p["controller"] for p in points))
+    if not controllers:
+        return
+    reference = points[0]["reference"]
+    fig, axes = plt.subplots(1, len(controllers), figsize=(4.6 * len(controllers), 3.8), squeeze=False)
+    for ax, name in zip(axes[0], controllers):
+        mine = [p for p in points if p["controller"] == name]
+        if len(keys) == 1:
+            _sweep_line(ax, mine, keys[0])
+        else:
+            _sweep_heat(fig, ax, mine, keys[0], keys[1])
+        ax.set_title(f"{name} - {reference} [BL/min]", fontsize=9)
+    fig.suptitle(f"{title}: paired difference per point (95 % intervals; marked: excludes 0)", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+
+
+def _sweep_line(ax, points: list[dict], key: str) -> None:
+    values = _axis_values(points, key)
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    order = sorted(values) if numeric else values
+    x_of = {v: (float(v) if numeric else i) for i, v in enumerate(order)}
+    points = sorted(points, key=lambda p: x_of[p["values"].get(key)])
+    x = np.array([x_of[p["values"].get(key)] for p in points])
+    y = np.array([p["diff_mean"] for p in points])
+    low = np.array([p["diff_ci_low"] for p in points])
+    high = np.array([p["diff_ci_high"] for p in points])
+    ax.plot(x, y, color="C0", lw=1)
+    ax.errorbar(x, y, yerr=[np.nan_to_num(y - low), np.nan_to_num(high - y)], fmt="none", ecolor="C0", capsize=3)
+    marked = np.array([_excludes_zero(lo, hi) for lo, hi in zip(low, high)], dtype=bool)
+    ax.scatter(x[marked], y[marked], color="C0", zorder=3, label="interval excludes 0")
+    ax.scatter(x[~marked], y[~marked], facecolor="white", edgecolor="C0", zorder=3, label="interval holds 0")
+    ax.axhline(0, color="grey", lw=0.6)
+    if not numeric:
+        ax.set_xticks(range(len(order)), [_label(v) for v in order])
+    ax.set_xlabel(key, fontsize=8)
+    ax.legend(fontsize=7)
+
+
+def _sweep_heat(fig, ax, points: list[dict], row_key: str, col_key: str) -> None:
+    rows, cols = _axis_values(points, row_key), _axis_values(points, col_key)
+    grid = np.full((len(rows), len(cols)), np.nan)
+    marks = []
+    for p in points:
+        i, j = rows.index(p["values"].get(row_key)), cols.index(p["values"].get(col_key))
+        grid[i, j] = p["diff_mean"]
+        marks.append((i, j, p["diff_mean"], _excludes_zero(p["diff_ci_low"], p["diff_ci_high"])))
+    finite = grid[np.isfinite(grid)]
+    limit = float(np.abs(finite).max()) if finite.size and np.abs(finite).max() > 0 else 1.0
+    image = ax.imshow(grid, cmap="RdBu_r", vmin=-limit, vmax=limit, aspect="auto", origin="lower")
+    fig.colorbar(image, ax=ax, shrink=0.85)
+    for i, j, value, marked in marks:
+        text = "n/a" if not math.isfinite(value) else f"{value:+.2f}" + (" *" if marked else "")
+        ax.text(j, i, text, ha="center", va="center", fontsize=8, fontweight="bold" if marked else "normal")
+    ax.set_xticks(range(len(cols)), [_label(v) for v in cols])
+    ax.set_yticks(range(len(rows)), [_label(v) for v in rows])
+    ax.set_xlabel(col_key, fontsize=8)
+    ax.set_ylabel(row_key, fontsize=8)

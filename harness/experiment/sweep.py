@@ -1,0 +1,344 @@
+"""`harness sweep`: every trial of every point of a sweep through one executor, and its tables.
+
+Layout of a sweep folder (results/<sweep>/ or --out):
+
+    sweep.resolved.yaml     the sweep as resolved: file, base path, set, grid, zip, swept keys,
+                            and every point's id and values
+    manifest.json           git commit, versions, host, times, counts, executor
+                            (manifest.shard-I-of-N.json for one shard)
+    points.csv              one row per point and controller: point_id, one column per swept key,
+                            controller, mean, std, pose_spread, trials ok/failed, and the paired
+                            comparison with the reference controller (tables.PAIRED_COLUMNS)
+    trials.csv              every trial of every point: point_id, the swept keys, then the
+                            columns of a run's trials.csv
+    summary.md              the points table, the method note, and where the paired interval of
+                            each controller against the reference lies wholly above zero
+    sweep_diff.png          for one swept key a line plot, for two a heat map, of the paired
+                            difference controller - reference per point (a panel per controller)
+    points/<point_id>/      a normal run folder of the point (`harness table`, `harness render`)
+
+All (point, trial) jobs of the sweep (or of its shard: the I-th of N slices of the list of every
+point's planned trials, points in order) go to one executor, so the workers stay busy across
+point boundaries. Resume is per trial, by its config hash, as in `harness run`. The sweep tables
+are built from the points' `trials.csv`, so `harness table DIR` rebuilds them from whatever
+trials are there (a sweep folder is recognised by its `sweep.resolved.yaml`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from harness.config.load import load_experiment
+from harness.core.atomic import atomic_write_json, atomic_write_text
+from harness.core.errors import HarnessError
+from harness.experiment.batch import (
+    Progress,
+    common_manifest,
+    make_executor_for,
+    now_text,
+    prepare_experiment,
+    prepare_folder,
+    report_failed,
+    run_jobs,
+    run_manifest,
+    trial_jobs,
+    unfinished_trials,
+)
+from harness.experiment.lock import FolderLock, folder_exclusive
+from harness.experiment.plan import Shard, check_same_experiment, config_hash, manifest_name, plan_trials
+from harness.experiment.plots import sweep_plot
+from harness.experiment.stats import METHOD_NOTE
+from harness.experiment.sweep_spec import Sweep
+from harness.experiment.tables import (
+    PAIRED_COLUMNS,
+    TRIAL_COLUMNS,
+    paired_cells,
+    paired_markdown_cells,
+    write_tables,
+)
+
+log = logging.getLogger(__name__)
+
+SWEEP_FILE = "sweep.resolved.yaml"
+POINT_COLUMNS = ["controller", "mean", "std", "pose_spread", "n_ok", "n_failed"]
+"""points.csv columns after point_id and the swept keys, before the PAIRED_COLUMNS."""
+PLOT_FILE = "sweep_diff.png"
+
+
+def point_dir(out_dir: Path, point_id: str) -> Path:
+    return Path(out_dir) / "points" / point_id
+
+
+def resolved_sweep(sweep: Sweep) -> dict:
+    """What sweep.resolved.yaml holds."""
+    return {
+        "name": sweep.name,
+        "file": str(sweep.path.resolve()),
+        "base": str(sweep.base.resolve()),
+        "set": sweep.fixed,
+        "grid": sweep.grid,
+        "zip": sweep.zipped,
+        "keys": list(sweep.keys),
+        "points": [{"id": p.point_id, "values": p.values} for p in sweep.points],
+    }
+
+
+def resolved_sweep_text(sweep: Sweep) -> str:
+    body = yaml.safe_dump(resolved_sweep(sweep), sort_keys=False, default_flow_style=None, width=100)
+    return "# harness resolved sweep: the sweep file as run, and the id of every point.\n" + body
+
+
+def read_resolved_sweep(out_dir: Path) -> dict:
+    path = Path(out_dir) / SWEEP_FILE
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise HarnessError(f"{path}: cannot read the resolved sweep ({exc})") from exc
+    if not isinstance(data, dict) or not isinstance(data.get("points"), list) or not isinstance(data.get("keys"), list):
+        raise HarnessError(f"{path}: not a resolved sweep (needs keys and points)")
+    return data
+
+
+# ------------------------------------------------------------------------------------ run ---
+def run_sweep(
+    sweep: Sweep,
+    out_dir: Path,
+    workers: int | None = None,
+    video: bool = True,
+    fresh: bool = False,
+    cache_dir: Path | None = None,
+    plots: bool = True,
+    executor: str = "local",
+    ray_address: str | None = None,
+    shard: Shard | None = None,
+    executor_instance=None,
+) -> int:
+    """Run every trial of every point (or of one shard) into out_dir, then write the point and
+    sweep tables. `executor_instance`, when given, is used (and left open) instead of making one
+    from `executor`. Returns 0 when every trial in the tables is ok, else 1."""
+    started = now_text()
+    out_dir = Path(out_dir)
+    workers = max(1, workers or os.cpu_count() or 1)
+    if not fresh:
+        for point in sweep.points:
+            check_same_experiment(point.config, point_dir(out_dir, point.point_id))
+    setups = {point.point_id: prepare_experiment(point.config, cache_dir) for point in sweep.points}
+    with FolderLock(out_dir, shard):
+        planned = [(point, spec) for point in sweep.points for spec in plan_trials(point.config, video)]
+        mine = planned if shard is None else shard.select(planned)
+        atomic_write_text(out_dir / SWEEP_FILE, resolved_sweep_text(sweep))
+        common = common_manifest(started, workers, shard)
+        jobs, point_manifests, labels = [], {}, {}
+        for point in sweep.points:
+            folder = point_dir(out_dir, point.point_id)
+            specs = [spec for owner, spec in mine if owner is point]
+            prepare_folder(point.config, folder, fresh, None if shard is None else specs)
+            todo = unfinished_trials(point.config, specs, folder, retry_failed=False)
+            point_manifests[point.point_id] = run_manifest(point.config, setups[point.point_id], common, len(specs), len(todo))
+            atomic_write_json(folder / manifest_name(shard), point_manifests[point.point_id])
+            jobs += trial_jobs(point.config, todo, folder, setups[point.point_id]["offsets"], cache_dir, plots)
+            labels.update({config_hash(point.config, spec): f"{point.point_id}/{spec.trial_id}" for spec in todo})
+        skipped = len(mine) - len(jobs)
+        if skipped:
+            log.info("resume: %d of %d trials already finished, %d to run", skipped, len(mine), len(jobs))
+        manifest = {
+            "sweep": sweep.name,
+            **common,
+            "points": len(sweep.points),
+            "trials": {"planned": len(mine), "skipped_finished": skipped, "to_run": len(jobs)},
+            "executor": {"kind": executor, "workers": workers, "address": ray_address},
+        }
+        manifest_path = out_dir / manifest_name(shard)
+        atomic_write_json(manifest_path, manifest)
+
+        wall0 = time.perf_counter()
+        made = None if executor_instance is not None else make_executor_for(executor, workers, ray_address, len(jobs))
+        try:
+            described = run_jobs(jobs, executor_instance or made, Progress(len(mine), skipped, labels), out_dir)
+        finally:
+            if made is not None:
+                made.close()
+        manifest["executor"] = described or manifest["executor"]
+        with folder_exclusive(out_dir):
+            tables = write_sweep_tables(out_dir)
+        manifest["finished"] = now_text()
+        manifest["wall_s"] = time.perf_counter() - wall0
+        manifest["trials"].update(tables["counts"])
+        atomic_write_json(manifest_path, manifest)
+        for point_id, point_manifest in point_manifests.items():
+            point_manifest.update(finished=manifest["finished"], executor=manifest["executor"])
+            point_manifest["trials"].update(tables["point_counts"].get(point_id, {}))
+            atomic_write_json(point_dir(out_dir, point_id) / manifest_name(shard), point_manifest)
+    print(tables["markdown"])
+    return report_failed(tables["failed"])
+
+
+# --------------------------------------------------------------------------------- tables ---
+def value_cell(value: Any) -> str:
+    """A swept value as a table cell: numbers as Python writes them, text as is, else JSON."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float, str)):
+        return repr(value) if isinstance(value, float) else str(value)
+    return json.dumps(value, separators=(",", ":"))
+
+
+def _csv_text(header: list[str], rows: list[list]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    return str(value)
+
+
+def _two(value: float) -> str:
+    return f"{value:.2f}" if math.isfinite(value) else "n/a"
+
+
+def excludes_zero_above(comparison) -> bool:
+    return comparison is not None and math.isfinite(comparison.diff_ci_low) and comparison.diff_ci_low > 0
+
+
+def write_sweep_tables(out_dir: Path, plot: bool = True) -> dict:
+    """Rebuild every point's tables (from its trial records, or its trials.csv alone), then the
+    sweep's points.csv, trials.csv, summary.md and plot. Points without any trial yet are left
+    out. Returns {"markdown", "counts", "point_counts", "failed"}."""
+    out_dir = Path(out_dir)
+    resolved = read_resolved_sweep(out_dir)
+    keys = [str(k) for k in resolved["keys"]]
+    point_rows, trial_rows, failed, point_counts, plotted = [], [], [], {}, []
+    for point in resolved["points"]:
+        point_id, values = str(point["id"]), point.get("values") or {}
+        folder = point_dir(out_dir, point_id)
+        if not (folder / "trials").is_dir() and not (folder / "trials.csv").exists():
+            continue
+        config_path = folder / "config.resolved.yaml"
+        cfg = load_experiment(config_path) if config_path.exists() else None
+        try:
+            table = write_tables(folder, cfg, plot=plot)
+        except HarnessError:  # a point folder with no finished trial yet
+            continue
+        point_counts[point_id] = table["counts"]
+        failed += [(f"{point_id}/{trial}", reason) for trial, reason in table["failed"]]
+        key_cells = [value_cell(values.get(key)) for key in keys]
+        with open(folder / "trials.csv", newline="", encoding="utf-8") as f:
+            for row in csv.DictReader(f):
+                trial_rows.append([point_id] + key_cells + [row.get(k, "") for k in TRIAL_COLUMNS])
+        summary = table["summary"]
+        for name, s in summary["controllers"].items():
+            comparison = s["paired"]
+            point_rows.append(
+                {"point_id": point_id, "values": values, "controller": name, "summary": s, "comparison": comparison,
+                 "reference": summary["reference"]}
+            )  # fmt: skip
+    if not point_rows:
+        raise HarnessError(f"{out_dir}: no point of the sweep has trials yet")
+
+    points_csv = _csv_text(
+        ["point_id"] + keys + POINT_COLUMNS + PAIRED_COLUMNS,
+        [
+            [r["point_id"]] + [value_cell(r["values"].get(k)) for k in keys]
+            + [r["controller"]] + [_cell(r["summary"][c]) for c in POINT_COLUMNS[1:]]
+            + [_cell(v) for v in paired_cells(r["comparison"]).values()]
+            for r in point_rows
+        ],
+    )  # fmt: skip
+    atomic_write_text(out_dir / "points.csv", points_csv)
+    atomic_write_text(out_dir / "trials.csv", _csv_text(["point_id"] + keys + TRIAL_COLUMNS, trial_rows))
+    markdown = sweep_markdown(str(resolved.get("name") or out_dir.name), keys, point_rows, len(resolved["points"]))
+    atomic_write_text(out_dir / "summary.md", markdown)
+    if plot and 1 <= len(keys) <= 2:
+        sweep_plot(
+            [
+                {"values": r["values"], "controller": r["controller"], "reference": r["reference"],
+                 "diff_mean": r["comparison"].diff_mean, "diff_ci_low": r["comparison"].diff_ci_low,
+                 "diff_ci_high": r["comparison"].diff_ci_high}
+                for r in point_rows if r["comparison"] is not None and r["controller"] != r["reference"]
+            ],
+            keys, out_dir / PLOT_FILE, str(resolved.get("name") or out_dir.name),
+        )  # fmt: skip
+    counts = {
+        "in_table": sum(c["in_table"] for c in point_counts.values()),
+        "ok": sum(c["ok"] for c in point_counts.values()),
+        "failed": sum(c["failed"] for c in point_counts.values()),
+        "points_with_trials": len(point_counts),
+    }
+    return {"markdown": markdown, "counts": counts, "point_counts": point_counts, "failed": failed}
+
+
+def sweep_markdown(title: str, keys: list[str], point_rows: list[dict], n_points: int) -> str:
+    """The points table, the method note, and one sentence per controller on where its paired
+    interval against the reference lies wholly above zero."""
+    references = sorted({r["reference"] for r in point_rows})
+    reference_text = " / ".join(references)
+    lines = [
+        f"### {title}: sweep over {', '.join(keys)}",
+        "",
+        "Velocity of the geometric centre [body lengths / min] per point and controller: mean and "
+        "std over the point's trials, pose spread = std of the pose means; paired with the reference "
+        f"controller ({reference_text}): mean difference with its 95 % interval, wins/pairs, and the pose "
+        "spread difference with its 95 % interval.",
+        "",
+        "| point | " + " | ".join(keys) + " | controller | mean | std | pose spread | ok/failed | diff vs reference [95 % CI] | wins/pairs | spread diff [95 % CI] |",
+        "|---|" + "---:|" * len(keys) + "---|" + "---:|" * 7,
+    ]
+    for r in point_rows:
+        s = r["summary"]
+        cells = [r["point_id"]] + [value_cell(r["values"].get(k)) for k in keys] + [r["controller"]]
+        cells += [_two(s["mean"]), _two(s["std"]), _two(s["pose_spread"]), f"{s['n_ok']}/{s['n_failed']}"]
+        cells += paired_markdown_cells(r["comparison"])
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", METHOD_NOTE, ""]
+    controllers = []
+    for r in point_rows:
+        if r["controller"] != r["reference"] and r["controller"] not in controllers:
+            controllers.append(r["controller"])
+    controllers.sort(key=lambda c: (c != "DS", c))
+    if not controllers:
+        lines.append("Only the reference controller was run: there is no paired difference to report.")
+    for name in controllers:
+        mine = [r for r in point_rows if r["controller"] == name]
+        above = [r["point_id"] for r in mine if excludes_zero_above(r["comparison"])]
+        compared = f"{len(mine)} point{'s' if len(mine) != 1 else ''} with trials, of {n_points}"
+        if above:
+            lines.append(
+                f"{name} - reference: the 95 % interval of the paired difference lies wholly above zero at "
+                f"{len(above)} of {compared}: {', '.join(above)}."
+            )
+        else:
+            lines.append(
+                f"{name} - reference: the 95 % interval of the paired difference lies wholly above zero at none of the {compared}."
+            )
+    return "\n".join(lines) + "\n"
+
+
+def rebuild_tables(results: Path, plot: bool = True) -> str:
+    """`harness table DIR`: a sweep folder's tables (and its points'), or a run folder's, from
+    whatever trials are there, under the folder's flock. Returns the Markdown summary."""
+    results = Path(results)
+    if not results.is_dir():
+        raise HarnessError(f"{results}: no such results folder")
+    with folder_exclusive(results):
+        if (results / SWEEP_FILE).exists():
+            return write_sweep_tables(results, plot=plot)["markdown"]
+        resolved = results / "config.resolved.yaml"
+        cfg = load_experiment(resolved) if resolved.exists() else None
+        return write_tables(results, cfg, plot=plot)["markdown"]
