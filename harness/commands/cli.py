@@ -85,7 +85,7 @@ def _add_distribution_options(parser: argparse.ArgumentParser) -> None:
 
 def _distribution(args) -> dict:
     """--executor, --ray-address and --shard, checked (one-line errors before anything runs)."""
-    from harness.experiment.executors import import_ray  # heavy: Ray, only when asked for
+    from harness.experiment.executors import import_ray  # imports Ray only when called
     from harness.experiment.plan import parse_shard
 
     if args.workers is not None and args.workers < 1:
@@ -192,7 +192,7 @@ def cmd_render(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from harness.experiment.sweep import rebuild_tables  # heavy: matplotlib
+    from harness.experiment.sweep import rebuild_tables  # heavy: matplotlib, PyBullet
 
     print(rebuild_tables(args.results, plot=not args.no_plot))
     return 0

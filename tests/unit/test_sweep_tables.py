@@ -124,10 +124,10 @@ def test_points_csv_and_summary_name_the_points_above_zero(sweep_folder):
 
 def test_sweep_tables_regenerate_to_the_same_bytes_also_through_harness_table(sweep_folder, capsys):
     _, out, _ = sweep_folder
-    write_sweep_tables(out)
+    write_sweep_tables(out, plot=False)
     first = snapshot(out)
     (out / "points.csv").unlink()
-    assert main(["table", str(out)]) == 0
+    assert main(["table", str(out), "--no-plot"]) == 0
     assert "| point |" in capsys.readouterr().out
     assert snapshot(out) == first
 
