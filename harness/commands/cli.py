@@ -1,4 +1,4 @@
-"""The `harness` command: run, validate, preview, render, table, report, calibrate.
+"""The `harness` command: run, sweep, validate, preview, render, table, report, calibrate.
 
 User errors print one line, `harness: FILE: FIELD: problem`, and exit 2, without a traceback
 (`--debug` shows one). A batch with failed trials exits 1.
@@ -39,6 +39,18 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--retry-failed", action="store_true", help="rerun trials recorded as failed")
     run.add_argument("--no-trial-plots", action="store_true", help="skip the per-trial absition plots")
     run.add_argument("--no-report", action="store_true", help="do not write the HTML report (DIR/report/index.html) at the end")
+    _add_distribution_options(run)
+
+    swp = sub.add_parser("sweep", help="run a sweep over config keys", description="Run every point of a sweep file (base experiment x grid x zip of --set keys), all trials through one pool; resumes by default.")
+    swp.add_argument("sweep", type=Path, help="sweep YAML (name, base, set, grid, zip)")
+    swp.add_argument("--out", type=Path, default=None, help="results folder (default: results/<sweep name>)")
+    swp.add_argument("--workers", type=int, default=None, help="parallel workers (default: one per core; with a Ray address: the cluster's CPUs)")
+    swp.add_argument("--no-video", action="store_true", help="record no video")
+    swp.add_argument("--fresh", action="store_true", help="delete the sweep's finished trials and start over")
+    swp.add_argument("--dry-run", action="store_true", help="print the points and trial counts, run nothing")
+    swp.add_argument("--no-report", action="store_true", help="do not write the HTML report (DIR/report/index.html) at the end")
+    swp.add_argument("--no-trial-plots", action="store_true", help="skip the per-trial absition plots")
+    _add_distribution_options(swp)
 
     val = sub.add_parser("validate", help="check configs and print the resolved config", description="Load and check configs; exit 0 if all are valid, 2 otherwise.")
     val.add_argument("configs", type=Path, nargs="+", help="experiment or world YAML files")
@@ -59,8 +71,8 @@ def _parser() -> argparse.ArgumentParser:
     ren.add_argument("--format", choices=["mp4", "webm", "png"], default=None, help="output format (default: the original)")
     ren.add_argument("--out", type=Path, default=None, help="output file (default: TRIAL_DIR/render.<ext>)")
 
-    tab = sub.add_parser("table", help="regenerate and print the summary of a results folder", description="Rebuild trials.csv (from trial records, when present), summary.csv/.md and the Fig. 5 plot.")
-    tab.add_argument("results", type=Path, help="a results folder")
+    tab = sub.add_parser("table", help="regenerate and print the summary of a results folder", description="Rebuild trials.csv (from trial records, when present), summary.csv/.md and the Fig. 5 plot; for a sweep folder also points.csv, trials.csv, summary.md and the sweep plot.")
+    tab.add_argument("results", type=Path, help="a results folder (of a run or a sweep)")
     tab.add_argument("--no-plot", action="store_true", help="do not redraw the Fig. 5 plot")
 
     rep = sub.add_parser("report", help="write the HTML report of a results or sweep folder", description="Write DIR/report/index.html (and a page per trial; for a sweep, each point's report too): static files, relative links.")
@@ -75,6 +87,26 @@ def _parser() -> argparse.ArgumentParser:
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks and debug logs")
         command.add_argument("--cache-dir", type=Path, default=argparse.SUPPRESS, help="world/calibration cache")
     return parser
+
+
+def _add_distribution_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--executor", choices=["local", "ray"], default="local", help="where trials run: local worker processes (default) or Ray")
+    parser.add_argument("--ray-address", default=None, metavar="ADDR", help="an existing Ray cluster (with --executor ray; default: start Ray locally)")
+    parser.add_argument("--shard", default=None, metavar="I/N", help="run only the I-th of N disjoint slices of the trials (planned position modulo N)")
+
+
+def _distribution(args) -> dict:
+    """--executor, --ray-address and --shard, checked (one-line errors before anything runs)."""
+    from harness.experiment.executors import import_ray  # imports Ray only when called
+    from harness.experiment.plan import parse_shard
+
+    if args.workers is not None and args.workers < 1:
+        raise HarnessError(f"--workers: must be >= 1 (got {args.workers})")
+    if args.ray_address and args.executor != "ray":
+        raise HarnessError("--ray-address: only with --executor ray")
+    if args.executor == "ray":
+        import_ray()
+    return {"executor": args.executor, "ray_address": args.ray_address, "shard": parse_shard(args.shard)}
 
 
 def _size(text: str, option: str) -> tuple[int, int]:
@@ -136,17 +168,41 @@ def cmd_run(args) -> int:
     _check_world(cfg, args.config)
     if args.workers is not None and args.workers < 1:
         raise HarnessError(f"--workers: must be >= 1 (got {args.workers})")
+    distribution = _distribution(args)
     out = args.out if args.out is not None else Path("results") / cfg.name
     code = run_batch(
         cfg, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
-        retry_failed=args.retry_failed, cache_dir=_cache_dir(args), plots=not args.no_trial_plots,
+        retry_failed=args.retry_failed, cache_dir=_cache_dir(args), plots=not args.no_trial_plots, **distribution,
     )  # fmt: skip
+    return _finish(args, out, code)
+
+
+def _finish(args, out: Path, code: int) -> int:
+    """Where the results are, and the HTML report (unless --no-report)."""
     print(f"results: {out}")
     if not args.no_report:
         from harness.experiment.report import write_report  # heavy: matplotlib, the world builders
 
         print(f"report: {write_report(out, _cache_dir(args))}")
     return code
+
+
+def cmd_sweep(args) -> int:
+    from harness.experiment.sweep_spec import describe, load_sweep  # light: the config loader only
+
+    sweep = load_sweep(args.sweep)
+    distribution = _distribution(args)
+    if args.dry_run:
+        print(describe(sweep), end="")
+        return 0
+    from harness.experiment.sweep import run_sweep  # heavy: PyBullet, OpenCV, matplotlib
+
+    out = args.out if args.out is not None else Path("results") / sweep.name
+    code = run_sweep(
+        sweep, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
+        cache_dir=_cache_dir(args), plots=not args.no_trial_plots, **distribution,
+    )  # fmt: skip
+    return _finish(args, out, code)
 
 
 def cmd_preview(args) -> int:
@@ -198,14 +254,9 @@ def cmd_render(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from harness.experiment.tables import write_tables  # heavy: matplotlib
+    from harness.experiment.sweep import rebuild_tables  # heavy: matplotlib, PyBullet
 
-    if not args.results.is_dir():
-        raise HarnessError(f"{args.results}: no such results folder")
-    resolved = args.results / "config.resolved.yaml"
-    cfg = load_experiment(resolved) if resolved.exists() else None
-    table = write_tables(args.results, cfg, plot=not args.no_plot)
-    print(table["markdown"])
+    print(rebuild_tables(args.results, plot=not args.no_plot))
     return 0
 
 
@@ -233,6 +284,7 @@ def cmd_calibrate(args) -> int:
 
 COMMANDS = {
     "run": cmd_run,
+    "sweep": cmd_sweep,
     "validate": cmd_validate,
     "preview": cmd_preview,
     "render": cmd_render,

@@ -44,6 +44,7 @@ EXPECTED = {
     "start_outside_pegs.yaml": "world.start_region: spans x = 2.75..3.25 m, outside the peg array",
     "world_file_with_trial.yaml": "trial: an experiment setting in a world file",
     "world_file_with_controllers.yaml": "controllers: an experiment setting in a world file",
+    "reference_not_run.yaml": "reference_controller: must be one of controllers ['NC', 'DS'] (got PDC)",
     "tab_indent.yaml": "line 3: invalid YAML",
     "top_level_list.yaml": "top level must be a mapping",
     "unknown_controller.yaml": "controllers.1: must be one of 'NC', 'NDC', 'PDC' or 'DS' (got 'XYZ')",
