@@ -156,7 +156,7 @@ def sweep_plot(points: list[dict], keys: list[str], path: Path, title: str) -> N
     the interval excludes zero), for two a heat map of the mean difference (a star: the interval
     excludes zero). `points`: dicts with values {key: value}, controller, reference, diff_mean,
     diff_ci_low, diff_ci_high [BL/min]."""
-    plt = _pyplot()
+    plt = pyplot()
     controllers = list(dict.fromkeys(p["controller"] for p in points))
     if not controllers:
         return
@@ -171,7 +171,7 @@ def sweep_plot(points: list[dict], keys: list[str], path: Path, title: str) -> N
         ax.set_title(f"{name} - {reference} [BL/min]", fontsize=9)
     fig.suptitle(f"{title}: paired difference per point (95 % intervals; marked: excludes 0)", fontsize=9)
     fig.tight_layout()
-    _save(fig, path)
+    save_png(fig, path)
     plt.close(fig)
 
 
