@@ -9,7 +9,7 @@ from types import SimpleNamespace
 
 from harness.config.schema import PegArrayWorld, RockPileWorld
 from harness.experiment import progress as progress_mod
-from harness.experiment.batch import _Progress
+from harness.experiment.batch import Progress
 from harness.experiment.prepare import build_note, is_cached, prepare_world
 from harness.experiment.progress import ProgressLine, settle_text
 
@@ -86,7 +86,7 @@ def test_prepare_world_notes_a_build_once(tmp_path, caplog):
 def test_serial_run_reports_trial_progress(monkeypatch, caplog):
     caplog.set_level(logging.INFO)
     monkeypatch.setattr(progress_mod, "LOG_EVERY_S", 0.0)
-    batch = _Progress(total=2, initial=0)
+    batch = Progress(total=2, initial=0)
     report = batch.trial("DS_p00_r01")
     report(12.0, 20.0)
     batch.close()

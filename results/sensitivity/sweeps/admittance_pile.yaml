@@ -1,0 +1,14 @@
+# Sensitivity study, group "lateral admittance", rock pile: today's gains against the public
+# ports' (K 3-4, B 3, M 0.75-1.5); NC against DS, 3 poses x 2 repeats x 60 s.
+name: admittance_pile
+base: ../../../configs/rock_pile.yaml
+set:
+  trial.poses: 3
+  trial.repeats: 2
+  trial.duration_s: 60.0
+  controllers: [NC, DS]
+  video.enabled: false
+zip:
+  controller.lateral.mass: [0.5, 0.75, 1.5]
+  controller.lateral.damping: [4.0, 3.0, 3.0]
+  controller.lateral.stiffness: [6.0, 3.0, 4.0]

@@ -1,0 +1,13 @@
+# Sensitivity study, group "time scales", rock pile: omega of both planes (the window length
+# stays half a wavelength: it does not depend on omega); NC against DS, 3 poses x 2 repeats x 60 s.
+name: omega_pile
+base: ../../../configs/rock_pile.yaml
+set:
+  trial.poses: 3
+  trial.repeats: 2
+  trial.duration_s: 60.0
+  controllers: [NC, DS]
+  video.enabled: false
+zip:
+  controller.lateral.temporal_frequency_rad_s: [2.0, 1.0, 0.5]
+  controller.dorsal.temporal_frequency_rad_s: [2.0, 1.0, 0.5]
