@@ -126,7 +126,7 @@ def sweep_plot(points: list[dict], keys: list[str], path: Path, title: str) -> N
     if not controllers:
         return
     reference = points[0]["reference"]
-    fig, axes = plt.subplots(1, len(controllers), figsize=(4.6 * len(controllers), 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(controllers), figsize=(5.2 * len(controllers), 4.2), squeeze=False)
     for ax, name in zip(axes[0], controllers):
         mine = [p for p in points if p["controller"] == name]
         if len(keys) == 1:
@@ -134,7 +134,7 @@ def sweep_plot(points: list[dict], keys: list[str], path: Path, title: str) -> N
         else:
             _sweep_heat(fig, ax, mine, keys[0], keys[1])
         ax.set_title(f"{name} - {reference} [BL/min]", fontsize=9)
-    fig.suptitle(f"{title}: paired difference per point (95 % intervals; marked: excludes 0)", fontsize=9)
+    fig.suptitle(f"{title}: paired difference per point\n(95 % intervals; marked: the interval excludes 0)", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
