@@ -23,8 +23,10 @@ def rock_obj_path(folder: Path, recipe: WorldRecipe, index: int) -> Path:
 
 
 FIRST_BUILD_WALL_S_PER_ROCK = 0.11
-"""Wall time of a first build (generation and settling) per rock on 2 cores [s]: the 3150-rock
-pile took 5-8 minutes on a busy 2-core machine (README). Used only for the note before a build."""
+"""Wall time of a first build (generation and settling) per rock on 2 cores [s], for the note
+before a build only: the default 3150-rock pile took 759 s at a load average of 7-10 (2 cores
+shared with other jobs; 135 s of it making the rocks in 2 processes, 614 s settling); the 0.11
+assumes a machine about twice as free (about 6 minutes)."""
 
 
 @register
