@@ -112,5 +112,5 @@ def test_run_reports_trial_progress_and_where_results_are(tmp_path, cache_dir, c
     argv = ["--cache-dir", str(cache_dir), "run", str(ROOT / "configs" / "flat.yaml"), "--out", str(out), "--workers", "1",
             "--no-video", "--no-trial-plots", *[a for s in sets for a in ("--set", s)]]  # fmt: skip
     assert main(argv) == 0
-    assert capsys.readouterr().out.strip().splitlines()[-1] == f"results: {out}"
+    assert capsys.readouterr().out.strip().splitlines()[-2:] == [f"results: {out}", f"report: {out / 'report' / 'index.html'}"]
     assert any(m.startswith("NC_p00_r00: ") and "/2 s simulated" in m for m in caplog.messages)
