@@ -459,10 +459,7 @@ def _freeze_as_at_rest(
         still = speeds < cfg.settle_speed_m_s
         still_checks[loose] = np.where(still, still_checks[loose] + 1, 0)
         if steps >= min_steps:
-            for i in loose[still_checks[loose] >= hold_checks]:
-                client.resetBaseVelocity(bodies[i], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-                client.changeDynamics(bodies[i], -1, mass=0.0, activationState=pybullet.ACTIVATION_STATE_SLEEP)
-                frozen[i] = True
+            _freeze(client, bodies, frozen, loose[still_checks[loose] >= hold_checks])
             if frozen.all():
                 return steps
         if reporter.due():
@@ -472,6 +469,14 @@ def _freeze_as_at_rest(
         f"{cfg.settle_time_cap_s} s ({int((~frozen).sum())} rock(s) not yet below settle_speed_m_s="
         f"{cfg.settle_speed_m_s} for {SETTLE_HOLD_S} s; fastest at the last check {top_speed:.3g} m/s); raise the cap"
     )
+
+
+def _freeze(client: bullet_client.BulletClient, bodies: list[int], frozen: np.ndarray, indices: np.ndarray) -> None:
+    """Make the rocks at `indices` static (mass 0, asleep) from rest, in index order."""
+    for i in indices:
+        client.resetBaseVelocity(bodies[i], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        client.changeDynamics(bodies[i], -1, mass=0.0, activationState=pybullet.ACTIVATION_STATE_SLEEP)
+        frozen[i] = True
 
 
 def _rock_speed(client: bullet_client.BulletClient, body: int, bounding_radius: float) -> float:
@@ -517,10 +522,7 @@ def _step_until_still(
         speeds = np.array([np.linalg.norm(client.getBaseVelocity(bodies[i])[0]) for i in loose])
         top_speed = float(speeds.max())
         still_checks[loose] = np.where(speeds < cfg.settle_speed_m_s, still_checks[loose] + 1, 0)
-        for i in loose[still_checks[loose] >= hold_checks]:
-            client.resetBaseVelocity(bodies[i], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-            client.changeDynamics(bodies[i], -1, mass=0.0, activationState=pybullet.ACTIVATION_STATE_SLEEP)
-            frozen[i] = True
+        _freeze(client, bodies, frozen, loose[still_checks[loose] >= hold_checks])
         if frozen.all():
             return steps
         if reporter.due():
