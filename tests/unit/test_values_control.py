@@ -1,0 +1,337 @@
+"""Value tests of the control law: one step of the admittance, the absition, the DS latch, windows.
+
+Planes are built by hand (`PlaneParams`) so every number in a step can be worked out on paper;
+the expected values are derived in the comments. No simulator runs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from harness.config.schema import ControllerConfig, DorsalPlaneConfig, PlaneConfig, SensorConfig, SnakeConfig
+from harness.control import compliance as law
+from harness.control import windows as win
+from harness.control.build import controller_params
+from harness.robot.sensing import TorqueSensor
+
+REL = 1e-12
+
+
+def plane(**overrides) -> law.PlaneParams:
+    """One static window over the whole body (weight exactly 1 at every joint) and one joint at
+    s = 0.5, where the wave sin(pi s - 0 t + 0) is exactly 1: the Jacobian is [[1]]."""
+    base = dict(
+        s=np.array([0.5]),
+        enabled=True,
+        a0=0.5,
+        offset=0.0,
+        eta=math.pi,
+        omega=0.0,
+        phase=0.0,
+        window_length=1.0,
+        slope=150.0,
+        travel=False,
+        mass=0.5,
+        damping=4.0,
+        stiffness=6.0,
+        max_amp=1.5,
+        lower=-0.4,
+        upper=0.4,
+        friction_offset=0.125,
+        filter=law.FILTER_CODES["NC"],
+        joint_limit=1.5,
+    )
+    base.update(overrides)
+    return law.PlaneParams(**base)
+
+
+def state_of(p: law.PlaneParams, amp, amp_rate=0.0, absition=0.0, mode=law.MODE_NC) -> law.PlaneState:
+    st = law.init_plane(p)
+    n = p.slots
+    st.amp = np.broadcast_to(np.asarray(amp, dtype=float), (n,)).copy()
+    st.amp_rate = np.broadcast_to(np.asarray(amp_rate, dtype=float), (n,)).copy()
+    st.absition = np.broadcast_to(np.asarray(absition, dtype=float), (n,)).copy()
+    st.mode = np.broadcast_to(np.asarray(mode, dtype=np.int8), (n,)).copy()
+    return st
+
+
+# --------------------------------------------------------------------- the integrator ---
+def test_one_implicit_step_by_hand():
+    # M = 0.5, B = 4, K = 6, dt = 0.1, A = A0 + 0.1 = 0.6, A' = 0.2, F = J tau = 1 * 3 = 3:
+    # A'_new = (M A' + dt (F - K (A - A0))) / (M + dt B + dt^2 K)
+    #        = (0.1 + 0.1 (3 - 0.6)) / (0.5 + 0.4 + 0.06) = 0.34 / 0.96
+    p = plane(offset=0.05)
+    st = state_of(p, amp=0.6, amp_rate=0.2, absition=0.05)
+    new, theta = law.step_plane(p, st, 0.0, 0.1, np.array([3.0]))
+    rate = 0.34 / 0.96
+    amp = 0.6 + 0.1 * rate
+    assert new.amp_rate[0] == pytest.approx(rate, rel=REL)
+    assert new.amp[0] == pytest.approx(amp, rel=REL)
+    # I_new = I + (A_new - A0 - offset) dt = 0.05 + (amp - 0.5 - 0.125) 0.1
+    assert new.absition[0] == pytest.approx(0.05 + (amp - 0.625) * 0.1, rel=REL)
+    # theta = kappa + A_new * w * sin(...) = 0.05 + amp
+    assert theta == pytest.approx([0.05 + amp], rel=REL)
+    assert new.mode[0] == law.MODE_NC and new.window_id[0] == 0 and new.next_id == 1
+    # the input state is not modified
+    assert (st.amp[0], st.amp_rate[0], st.absition[0]) == (0.6, 0.2, 0.05)
+
+
+def test_the_jacobian_weights_the_torques_by_the_wave():
+    # joints at s = 0, 0.5, 1 with phase pi/2: wave = cos(pi s) = 1, 0, -1;
+    # F = 2 * 1 + 7 * 0 + (-1) * (-1) = 3, so the step is the one above
+    p = plane(s=np.array([0.0, 0.5, 1.0]), phase=math.pi / 2)
+    st = state_of(p, amp=0.6, amp_rate=0.2)
+    jac = law.jacobian(p, st, 0.0)
+    np.testing.assert_allclose(jac, [[1.0, 0.0, -1.0]], atol=1e-15)
+    new, _ = law.step_plane(p, st, 0.0, 0.1, np.array([2.0, 7.0, -1.0]))
+    assert new.amp_rate[0] == pytest.approx(0.34 / 0.96, rel=1e-12)
+
+
+def test_a_restoring_stiffness_step_by_hand():
+    # no force, A = A0 - 0.2, at rest: A'_new = 0.1 * (0 - 6 * (-0.2)) / 0.96 = 0.12 / 0.96 = 0.125
+    p = plane()
+    new, _ = law.step_plane(p, state_of(p, amp=0.3), 0.0, 0.1, np.array([0.0]))
+    assert new.amp_rate[0] == pytest.approx(0.125, rel=REL)
+    assert new.amp[0] == pytest.approx(0.3125, rel=REL)
+
+
+def test_amplitude_clamp_zeroes_the_rate():
+    # M = 1, B = K = 0: A'_new = A' + dt F. From A = 0.6 at A' = 0.2 with F = 3: 0.5, A = 0.65 > 0.62
+    p = plane(mass=1.0, damping=0.0, stiffness=0.0, max_amp=0.62)
+    new, _ = law.step_plane(p, state_of(p, amp=0.6, amp_rate=0.2), 0.0, 0.1, np.array([3.0]))
+    assert (new.amp[0], new.amp_rate[0]) == (0.62, 0.0)
+    # and on the negative side: A = -0.6 at A' = -1, no force: -0.7 < -0.62
+    new, _ = law.step_plane(p, state_of(p, amp=-0.6, amp_rate=-1.0), 0.0, 0.1, np.array([0.0]))
+    assert (new.amp[0], new.amp_rate[0]) == (-0.62, 0.0)
+    assert new.absition[0] == pytest.approx((-0.62 - 0.5 - 0.125) * 0.1, rel=REL)
+    # inside the clamp the rate is kept
+    new, _ = law.step_plane(p, state_of(p, amp=0.5, amp_rate=0.2), 0.0, 0.1, np.array([0.0]))
+    assert (new.amp[0], new.amp_rate[0]) == (pytest.approx(0.52, rel=REL), 0.2)
+
+
+# ----------------------------------------------------------------------- the absition ---
+def test_absition_of_a_held_amplitude_is_amplitude_minus_offset_times_time():
+    # K = 0 and no torque: the rate stays 0, so each window holds A0 + d. After T = 8 * 0.25 = 2 s
+    # with offset 0.125: I = (d - 0.125) * 2 (exact in binary floating point).
+    p = plane(stiffness=0.0, window_length=1.0 / 3.0)  # three static windows
+    assert p.slots == 3
+    d = np.array([0.25, -0.25, 0.0])
+    st = state_of(p, amp=0.5 + d)
+    for k in range(8):
+        st, _ = law.step_plane(p, st, 0.25 * k, 0.25, np.zeros(1))
+    np.testing.assert_array_equal(st.amp, 0.5 + d)
+    np.testing.assert_array_equal(st.absition, (d - 0.125) * 2.0)  # [0.25, -0.75, -0.25]
+
+
+def test_each_plane_integrates_its_own_friction_offset():
+    # both planes held at A0 (K = 0, no torque), offsets lateral 0.125, dorsal -0.25, dt = 0.25,
+    # 8 steps: lateral I = -0.125 * 2 = -0.25, dorsal I = +0.25 * 2 = 0.5 in every live window
+    stiff0 = {"stiffness": 0.0, "windows": 1, "window_travel": False}
+    controller = ControllerConfig(lateral=PlaneConfig(**stiff0), dorsal=DorsalPlaneConfig(**stiff0))
+    params = controller_params(SnakeConfig(modules=4), controller, "NC", 0.25, (0.125, -0.25))
+    state = law.init_controller(params)
+    for _ in range(8):
+        state, theta = law.step(params, state, np.zeros(4))
+    assert state.t == 2.0
+    np.testing.assert_array_equal(state.lateral.absition, [-0.25])
+    np.testing.assert_array_equal(state.dorsal.absition, [0.5])
+
+
+def test_a_window_born_mid_trial_starts_its_absition_at_zero():
+    # travelling windows: L = 0.5, m = 50 (margin 0.1), speed = omega / eta = 0.25 per s.
+    # c = floor(1.1 / 0.5) = 2; at t = 0 ids 0..3 have left edges 1, 0.5, 0, -0.5 (slots 0..3).
+    p = plane(window_length=0.5, slope=50.0, travel=True, omega=math.pi / 4, stiffness=0.0)
+    assert (p.speed, p.c, p.slots) == (0.25, 2, 4)
+    st = law.init_plane(p)
+    assert st.window_id.tolist() == [0, 1, 2, 3] and st.next_id == 4
+    st.absition[:] = 0.3
+    st.mode[:] = law.MODE_PDC
+    # t = 0.5: window 0's left edge is 1.125 > 1 + margin: gone, its slot cleared
+    new, _ = law.step_plane(p, st, 0.5, 0.1, np.zeros(1))
+    assert new.window_id.tolist() == [-1, 1, 2, 3]
+    assert (new.amp[0], new.amp_rate[0], new.absition[0], new.mode[0]) == (0.0, 0.0, 0.0, 0)
+    left, right = law.edges(p, new, 0.5)
+    np.testing.assert_allclose(left[1:], [0.625, 0.125, -0.375], rtol=REL)
+    np.testing.assert_allclose(right[1:], [1.125, 0.625, 0.125], rtol=REL)
+    assert np.isnan(left[0]) and np.isnan(right[0])
+    # t = 1.7: window 4's right edge is 0.425 - 1 + 0.5 = -0.075 > -margin: born in slot 0 at A0,
+    # rest, absition 0, initial mode; after its first step of dt = 0.1 its absition is
+    # (A0 - A0 - offset) dt = -0.0125
+    new, _ = law.step_plane(p, new, 1.7, 0.1, np.zeros(1))
+    assert new.window_id.tolist() == [4, 1, 2, 3] and new.next_id == 5
+    assert (new.amp[0], new.amp_rate[0], new.mode[0]) == (0.5, 0.0, law.MODE_NC)
+    assert new.absition[0] == pytest.approx(-0.0125, rel=REL)
+    assert new.absition[1] == pytest.approx(0.3 - 0.0125 * 2, rel=REL)  # two steps, held at A0
+
+
+def test_setpoints_are_for_the_end_of_the_step():
+    # held A = 0.75, kappa = 0.05, wave sin(pi * 0.5 - (pi/2) (t + dt) + pi/2); t + dt = 1: sin(pi/2)
+    p = plane(stiffness=0.0, omega=math.pi / 2, phase=math.pi / 2, offset=0.05)
+    _, theta = law.step_plane(p, state_of(p, amp=0.75), 0.9, 0.1, np.zeros(1))
+    assert theta == pytest.approx([0.8], rel=REL)
+
+
+def test_setpoints_are_clipped_to_the_joint_range():
+    p = plane(stiffness=0.0, offset=0.05, joint_limit=0.7)
+    st = state_of(p, amp=0.75)
+    assert law.setpoints(p, st, 0.0) == pytest.approx([0.7])
+    p = plane(stiffness=0.0, offset=-0.05, phase=math.pi, joint_limit=0.7)  # wave sin(1.5 pi) = -1
+    assert law.setpoints(p, st, 0.0) == pytest.approx([-0.7])
+    p = plane(stiffness=0.0, offset=-0.05, phase=math.pi, joint_limit=1.5)
+    assert law.setpoints(p, st, 0.0) == pytest.approx([-0.8], rel=REL)
+
+
+def test_a_disabled_plane_is_held_straight_and_its_state_frozen():
+    p = plane(enabled=False, offset=0.3)
+    st = state_of(p, amp=0.75)
+    new, theta = law.step_plane(p, st, 0.0, 0.1, np.array([5.0]))
+    assert new is st
+    np.testing.assert_array_equal(theta, [0.0])
+    np.testing.assert_array_equal(law.setpoints(p, st, 0.0), [0.0])
+
+
+# ---------------------------------------------------------------------------- DS latch ---
+@pytest.mark.parametrize(
+    "before, absition, after",
+    [
+        (law.MODE_NC, -0.41, law.MODE_PDC),  # below lower = -0.4
+        (law.MODE_NC, -0.4, law.MODE_NC),  # at the threshold: not yet
+        (law.MODE_NC, 0.41, law.MODE_NDC),  # above upper = 0.4
+        (law.MODE_NC, 0.4, law.MODE_NC),
+        (law.MODE_NC, 0.0, law.MODE_NC),
+        (law.MODE_PDC, -0.001, law.MODE_PDC),  # latched until the absition is back at zero
+        (law.MODE_PDC, 0.0, law.MODE_NC),
+        (law.MODE_PDC, 0.5, law.MODE_NC),
+        (law.MODE_PDC, -5.0, law.MODE_PDC),
+        (law.MODE_NDC, 0.001, law.MODE_NDC),
+        (law.MODE_NDC, 0.0, law.MODE_NC),
+        (law.MODE_NDC, -0.5, law.MODE_NC),
+        (law.MODE_NDC, 5.0, law.MODE_NDC),
+    ],
+)
+def test_ds_latch(before, absition, after):
+    # M = 1, B = K = 0, dt = 0.1, A at A0 and at rest: A'_new = 0.1 F before the filter
+    p = plane(filter=law.FILTER_CODES["DS"], mass=1.0, damping=0.0, stiffness=0.0, friction_offset=0.0)
+    for force, clipped_by in ((-1.0, law.MODE_PDC), (1.0, law.MODE_NDC)):
+        st = state_of(p, amp=0.5, absition=absition, mode=before)
+        new, _ = law.step_plane(p, st, 0.0, 0.1, np.array([force]))
+        assert new.mode[0] == after
+        rate = 0.0 if after == clipped_by else 0.1 * force
+        assert new.amp_rate[0] == pytest.approx(rate, rel=REL)
+        assert new.amp[0] == pytest.approx(0.5 + 0.1 * rate, rel=REL)
+        assert new.absition[0] == pytest.approx(absition + 0.01 * rate, rel=REL, abs=1e-15)
+
+
+@pytest.mark.parametrize("name, mode", [("NC", law.MODE_NC), ("PDC", law.MODE_PDC), ("NDC", law.MODE_NDC)])
+@pytest.mark.parametrize("absition", [-5.0, 0.0, 5.0])
+def test_fixed_filters_ignore_the_absition(name, mode, absition):
+    p = plane(filter=law.FILTER_CODES[name])
+    st = state_of(p, amp=0.5, absition=absition, mode=law.MODE_NC)
+    new, _ = law.step_plane(p, st, 0.0, 0.1, np.array([0.0]))
+    assert new.mode[0] == mode
+
+
+def test_initial_modes_and_codes():
+    assert law.FILTER_CODES == {"NC": 0, "PDC": 1, "NDC": 2, "DS": 3}
+    assert law.MODE_NAMES == ("NC", "PDC", "NDC")
+    assert (law.MODE_NC, law.MODE_PDC, law.MODE_NDC) == (0, 1, 2)
+    for name, mode in (("NC", 0), ("PDC", 1), ("NDC", 2), ("DS", 0)):
+        p = plane(filter=law.FILTER_CODES[name], window_length=1.0 / 3.0)
+        st = law.init_plane(p)
+        assert st.mode.tolist() == [mode] * 3
+        assert st.window_id.tolist() == [0, 1, 2] and st.next_id == 3
+        assert st.amp.tolist() == [0.5] * 3
+        assert st.amp_rate.tolist() == [0.0] * 3 and st.absition.tolist() == [0.0] * 3
+
+
+# ---------------------------------------------------------------------------- windows ---
+def test_window_counts_by_hand():
+    assert win.initial_window_count(1.0 / 3.0) == 3
+    assert win.initial_window_count(0.5) == 2
+    assert win.initial_window_count(0.4) == 3  # edges 0, 0.4, 0.8
+    assert win.initial_window_count(1.0) == 1
+    assert win.initial_window_count(2.0) == 1
+    assert win.margin(150.0) == pytest.approx(1.0 / 30.0, rel=REL)
+    # live left edges in (-L - margin, 1 + margin]: (1 + 1/3 + 1/15) / (1/3) = 4.2 -> 4 + 1
+    assert win.slot_count(1.0 / 3.0, 150.0, True) == 5
+    assert win.slot_count(1.0 / 3.0, 150.0, False) == 3
+    assert win.slot_count(0.5, 50.0, True) == 4  # (1 + 0.5 + 0.2) / 0.5 = 3.4 -> 3 + 1
+    assert win.slot_count(0.5, 10.0, True) == 6  # (1 + 0.5 + 1) / 0.5 = 5 -> 5 + 1
+    assert win.tail_index(1.0 / 3.0, 150.0) == 3  # (1 + 1/30) * 3 = 3.1
+    assert win.tail_index(0.5, 10.0) == 3  # 1.5 / 0.5 = 3
+    np.testing.assert_allclose(win.left_edges(np.array([0, 1, 3]), 0.5, 0.2, 0.25, 3), [0.85, 0.6, 0.1], rtol=REL)
+
+
+def test_sigmoid_and_window_weights_by_hand():
+    # sigmoid(ln 3) = 1 / (1 + 1/3) = 3/4
+    x = np.array([-math.log(3.0), 0.0, math.log(3.0), 800.0, -800.0])
+    np.testing.assert_allclose(win.sigmoid(x), [0.25, 0.5, 0.75, 1.0, 0.0], rtol=REL, atol=0.0)
+    # slope ln 3, joint at s = 1, window [0, 2]: sigmoid(ln 3) - sigmoid(-ln 3) = 0.5;
+    # window [1, 3]: 0.5 - sigmoid(-2 ln 3) = 0.5 - 0.1 = 0.4
+    w = win.window_weights(np.array([1.0]), np.array([0.0, 1.0]), np.array([2.0, 3.0]), math.log(3.0))
+    np.testing.assert_allclose(w, [[0.5], [0.4]], rtol=1e-12)
+
+
+def test_static_window_edges_and_weights():
+    # L = 1/3, c = n0 - 1 = 2: window id k spans [(2 - k) / 3, (3 - k) / 3], window 0 at the tail;
+    # the outer edges of the end windows are at -inf and +inf
+    p = plane(window_length=1.0 / 3.0, s=np.array([0.0, 0.5, 1.0]))
+    assert (p.n0, p.c, p.slots, p.speed) == (3, 2, 3, 0.0)
+    st = law.init_plane(p)
+    left, right = law.edges(p, st, 7.0)
+    np.testing.assert_allclose(left, [2 / 3, 1 / 3, -np.inf], rtol=REL)
+    np.testing.assert_allclose(right, [np.inf, 2 / 3, 1 / 3], rtol=REL)
+    w = law.weights(p, st, 7.0)
+    # head joint: all in window 2; middle joint: all in window 1; tail joint: all in window 0
+    np.testing.assert_allclose(w, np.eye(3)[::-1], atol=1e-10)
+    # the middle joint, 1/6 inside window 0's edge at 2/3: sigmoid(150 * (0.5 - 2/3)) = sigmoid(-25)
+    assert w[0, 1] == pytest.approx(math.exp(-25.0) / (1.0 + math.exp(-25.0)), rel=1e-9)
+
+
+def test_travelling_window_speed_and_tail_index():
+    p = plane(window_length=1.0 / 3.0, travel=True, eta=3 * math.pi, omega=2.0)
+    assert p.speed == pytest.approx(2.0 / (3 * math.pi), rel=REL)
+    assert p.c == 3
+    assert p.slots == 5
+    st = law.init_plane(p)
+    # born while the right edge (3 - id) / 3 + 1/3 > -1/30: ids 0..4
+    assert st.window_id.tolist() == [0, 1, 2, 3, 4] and st.next_id == 5
+    left, _ = law.edges(p, st, 0.0)
+    np.testing.assert_allclose(left, [1.0, 2 / 3, 1 / 3, 0.0, -1 / 3], atol=1e-15)
+
+
+# ----------------------------------------------------------------------------- sensing ---
+def test_sensor_lowpass_by_hand():
+    # tc = 0.1 s, dt = 0.05 s: alpha = 1 - exp(-0.5); the first reading primes the filter
+    sensor = TorqueSensor.create(SensorConfig(noise_std_nm=0.0, filter_time_constant_s=0.1), 2, 0.05, np.random.default_rng(0))
+    alpha = 1.0 - math.exp(-0.5)
+    assert sensor.alpha == pytest.approx(alpha, rel=REL)
+    np.testing.assert_array_equal(sensor.update(np.array([1.0, -2.0])), [-1.0, 2.0])
+    # raw = [-3, 0]: estimate = [-1, 2] + alpha ([-3, 0] - [-1, 2])
+    np.testing.assert_allclose(sensor.update(np.array([3.0, 0.0])), [-1.0 - 2 * alpha, 2.0 - 2 * alpha], rtol=REL)
+
+
+def test_sensor_bias_then_noise_from_the_trial_generator():
+    cfg = SensorConfig(noise_std_nm=0.2, bias_std_nm=0.5, filter_time_constant_s=0.0)
+    sensor = TorqueSensor.create(cfg, 3, 0.01, np.random.default_rng(11))
+    assert sensor.alpha == 1.0
+    reference = np.random.default_rng(11)
+    bias = reference.normal(0.0, 0.5, 3)
+    np.testing.assert_array_equal(sensor.bias, bias)
+    tau = np.array([1.0, 0.0, -2.0])
+    first = reference.normal(0.0, 0.2, 3)
+    np.testing.assert_array_equal(sensor.update(tau), -(tau + first) + bias)
+    second = reference.normal(0.0, 0.2, 3)
+    np.testing.assert_array_equal(sensor.update(tau), -(tau + second) + bias)
+
+
+def test_sensor_without_noise_or_bias_draws_nothing():
+    rng = np.random.default_rng(5)
+    sensor = TorqueSensor.create(SensorConfig(noise_std_nm=0.0, bias_std_nm=0.0, filter_time_constant_s=0.0), 2, 0.01, rng)
+    np.testing.assert_array_equal(sensor.bias, [0.0, 0.0])
+    np.testing.assert_array_equal(sensor.update(np.array([0.5, -0.25])), [-0.5, 0.25])
+    assert rng.random() == np.random.default_rng(5).random()
+

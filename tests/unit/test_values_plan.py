@@ -1,0 +1,203 @@
+"""Value tests of the trial plan and the resume check: ids, order, and the config hash leaf by leaf.
+
+A finished trial is skipped on a rerun when its recorded hash matches, so a config leaf that
+changes a result but not the hash would silently keep a stale result. Every leaf of the schema
+is perturbed to another valid value and the hash must change, except for the leaves declared
+not to change a result.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import pytest
+
+from harness.batch.runner import RECORD_VERSION, TrialSpec, _HASH_EXCLUDE, check_same_experiment, config_hash, is_finished, plan_trials, trial_id
+from harness.config.load import dump_resolved
+from harness.config.schema import ExperimentConfig
+from harness.errors import HarnessError
+
+NOT_RESULT_AFFECTING_SECTIONS = {"name", "controllers", "video"}
+NOT_RESULT_AFFECTING_LEAVES = {("trial", "poses"), ("trial", "repeats"), ("trial", "wall_time_limit_s")}
+STRING_CHOICES = (
+    "NC", "NDC", "PDC", "DS", "capsule", "cylinder", "all", "first_repeat", "mp4", "webm", "png", "tiny", "egl",
+    "flat", "peg_array", "rock_pile", "other-name",
+)  # fmt: skip
+SPEC = TrialSpec("NC_p00_r00", "NC", 0, 0, False)
+
+
+def _leaves(data, path=()):
+    """Paths of every leaf of a model dump; list elements are leaves of their own."""
+    if isinstance(data, dict):
+        for key, value in data.items():
+            yield from _leaves(value, path + (key,))
+    elif isinstance(data, list):
+        for i in range(len(data)):
+            yield path + (i,)
+    else:
+        yield path
+
+
+def _get(data, path):
+    for key in path:
+        data = data[key]
+    return data
+
+
+def _candidates(value):
+    if isinstance(value, bool):
+        return [not value]
+    if isinstance(value, int):
+        return [value + 1, value - 1, value * 2]
+    if isinstance(value, float):
+        return [c for c in (value * 1.1, value * 0.9, value + 0.01, value - 0.01, value * 2, value / 2) if c != value]
+    if isinstance(value, str):
+        return [c for c in STRING_CHOICES if c != value]
+    if value is None:
+        return [1, 0.05, [-1.0, 1.0], "other-name"]
+    raise AssertionError(f"unexpected leaf {value!r}")
+
+
+def _perturbed(base: dict, path: tuple):
+    """A valid config differing from base at path only, or None when there is none."""
+    for candidate in _candidates(_get(base, path)):
+        data = copy.deepcopy(base)
+        _get(data, path[:-1])[path[-1]] = candidate
+        try:
+            cfg = ExperimentConfig.model_validate(data)
+        except ValueError:
+            continue
+        if _get(cfg.model_dump(), path) == candidate:
+            return cfg
+    if isinstance(path[-1], int):  # a list element without another valid value: drop it
+        data = copy.deepcopy(base)
+        del _get(data, path[:-1])[path[-1]]
+        try:
+            return ExperimentConfig.model_validate(data)
+        except ValueError:
+            return None
+    return None
+
+
+def _result_affecting(path: tuple) -> bool:
+    return path[0] not in NOT_RESULT_AFFECTING_SECTIONS and path[:2] not in NOT_RESULT_AFFECTING_LEAVES
+
+
+@pytest.mark.parametrize("world", ["flat", "peg_array", "rock_pile"])
+def test_every_result_affecting_leaf_changes_the_hash_and_no_other_does(world):
+    base_cfg = ExperimentConfig.model_validate({"world": {"type": world}})
+    base = base_cfg.model_dump()
+    reference = config_hash(base_cfg, SPEC)
+    changed, unchanged, stuck = set(), set(), set()
+    for path in _leaves(base):
+        cfg = _perturbed(base, path)
+        if cfg is None:
+            stuck.add(path)
+            continue
+        (changed if config_hash(cfg, SPEC) != reference else unchanged).add(path)
+    wrong = {p for p in changed if not _result_affecting(p)} | {p for p in unchanged if _result_affecting(p)}
+    assert not wrong, f"hash reacts wrongly to {sorted(wrong, key=str)}"
+    # the world type can only change from the flat world (the others have fields flat lacks)
+    assert stuck == (set() if world == "flat" else {("world", "type")})
+    # the walk saw every section
+    assert {p[0] for p in changed} == {"seed", "world", "snake", "controller", "trial"}
+    assert {p[0] for p in unchanged} == {"name", "controllers", "video", "trial"}
+    assert NOT_RESULT_AFFECTING_LEAVES <= unchanged and ("video", "camera", "fov_deg") in unchanged
+    assert len(changed) > 60
+
+
+def test_hash_exclusions_are_the_declared_ones():
+    assert _HASH_EXCLUDE == {"name": True, "controllers": True, "video": True, "trial": {"poses", "repeats", "wall_time_limit_s"}}
+
+
+def test_hash_covers_the_trial_not_its_id_or_video():
+    cfg = ExperimentConfig()
+    reference = config_hash(cfg, SPEC)
+    assert config_hash(cfg, TrialSpec("NC_p00_r00", "DS", 0, 0, False)) != reference
+    assert config_hash(cfg, TrialSpec("NC_p00_r00", "NC", 1, 0, False)) != reference
+    assert config_hash(cfg, TrialSpec("NC_p00_r00", "NC", 0, 1, False)) != reference
+    assert config_hash(cfg, TrialSpec("renamed", "NC", 0, 0, True)) == reference
+
+
+def test_hash_value_is_stable():
+    # Pinned: a refactor that changes the hash of an unchanged config makes every finished trial
+    # of every results folder run again. Change this literal only with RECORD_VERSION or a
+    # result-affecting config change.
+    assert RECORD_VERSION == 1
+    assert config_hash(ExperimentConfig(), SPEC) == "b9ae219d6d37cc1c"
+
+
+def _write_trial(folder, record):
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "trial.json").write_text(json.dumps(record))
+
+
+def test_a_changed_hash_makes_a_finished_trial_unfinished(tmp_path):
+    cfg = ExperimentConfig()
+    old = config_hash(cfg, SPEC)
+    _write_trial(tmp_path, {"trial_id": SPEC.trial_id, "config_hash": old, "status": "ok"})
+    assert is_finished(tmp_path, old)
+    new = config_hash(cfg.model_copy(update={"seed": 1}), SPEC)
+    assert new != old
+    assert not is_finished(tmp_path, new)
+
+
+@pytest.mark.parametrize("status, finished", [("ok", True), ("failed", True), ("running", False), (None, False)])
+def test_only_ok_or_failed_records_are_finished(tmp_path, status, finished):
+    _write_trial(tmp_path, {"config_hash": "h", "status": status})
+    assert is_finished(tmp_path, "h") is finished
+
+
+def test_missing_or_corrupt_record_is_not_finished(tmp_path):
+    assert not is_finished(tmp_path / "missing", "h")
+    (tmp_path / "trial.json").write_text('{"config_hash": "h", "status": "ok"')
+    assert not is_finished(tmp_path, "h")
+
+
+def test_trial_ids_and_plan_order():
+    assert trial_id("PDC", 3, 12) == "PDC_p03_r12"
+    cfg = ExperimentConfig.model_validate({"controllers": ["NC", "DS"], "trial": {"poses": 2, "repeats": 2}})
+    plan = [(s.trial_id, s.controller, s.pose, s.repeat, s.video) for s in plan_trials(cfg, video=True)]
+    assert plan == [
+        ("NC_p00_r00", "NC", 0, 0, True),
+        ("DS_p00_r00", "DS", 0, 0, True),
+        ("NC_p00_r01", "NC", 0, 1, False),
+        ("DS_p00_r01", "DS", 0, 1, False),
+        ("NC_p01_r00", "NC", 1, 0, True),
+        ("DS_p01_r00", "DS", 1, 0, True),
+        ("NC_p01_r01", "NC", 1, 1, False),
+        ("DS_p01_r01", "DS", 1, 1, False),
+    ]
+    assert not any(s.video for s in plan_trials(cfg, video=False))
+    off = cfg.model_copy(update={"video": cfg.video.model_copy(update={"enabled": False})})
+    assert not any(s.video for s in plan_trials(off, video=True))
+    every = cfg.model_copy(update={"video": cfg.video.model_copy(update={"which": "all"})})
+    assert all(s.video for s in plan_trials(every, video=True))
+
+
+def _results_folder(tmp_path, cfg):
+    (tmp_path / "trials").mkdir()
+    (tmp_path / "config.resolved.yaml").write_text(dump_resolved(cfg))
+
+
+def test_same_experiment_check_allows_batch_size_and_video_changes(tmp_path):
+    cfg = ExperimentConfig()
+    _results_folder(tmp_path, cfg)
+    check_same_experiment(cfg, tmp_path)
+    bigger = ExperimentConfig.model_validate({"controllers": ["DS"], "trial": {"poses": 9, "repeats": 9}, "video": {"fps": 5.0}})
+    check_same_experiment(bigger, tmp_path)
+
+
+def test_same_experiment_check_names_the_changed_fields(tmp_path):
+    _results_folder(tmp_path, ExperimentConfig())
+    with pytest.raises(HarnessError, match=r"holds trials of a different config \(snake.modules changed\)"):
+        check_same_experiment(ExperimentConfig.model_validate({"snake": {"modules": 12}}), tmp_path)
+    five = {"seed": 3, "snake": {"modules": 12, "diameter_m": 0.06}, "trial": {"duration_s": 10.0, "settle_s": 0.5}}
+    with pytest.raises(HarnessError, match=r"\(seed, snake.diameter_m, snake.modules, trial.duration_s and 1 more changed\)"):
+        check_same_experiment(ExperimentConfig.model_validate(five), tmp_path)
+
+
+def test_same_experiment_check_without_earlier_trials(tmp_path):
+    (tmp_path / "config.resolved.yaml").write_text(dump_resolved(ExperimentConfig()))
+    check_same_experiment(ExperimentConfig.model_validate({"seed": 5}), tmp_path)  # no trials/ folder yet

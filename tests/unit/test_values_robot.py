@@ -1,0 +1,176 @@
+"""Value tests of the robot model behind the centroid: link lengths, masses, centres, rotations.
+
+A stand-in for the PyBullet client reports hand-computed link frames, so the centroid that the
+trial scores is checked without a simulator.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from harness.config.schema import SnakeConfig
+from harness.robot.snake import Snake, _cross, _rotate, heading_quaternion
+from harness.robot.urdf import link_centres, link_lengths, link_masses
+
+# 3 modules of 0.1 m and 0.2 kg, caps of 0.07 m and 0.03 kg: end links 0.05 + 0.07 = 0.12 m and
+# 0.1 + 0.03 = 0.13 kg, inner links one module.
+CFG = SnakeConfig(modules=3, module_length_m=0.1, end_cap_length_m=0.07, module_mass_kg=0.2, end_cap_mass_kg=0.03)
+YAW_90 = (0.0, 0.0, math.sqrt(0.5), math.sqrt(0.5))
+PITCH_90 = (0.0, math.sqrt(0.5), 0.0, math.sqrt(0.5))
+
+
+def test_link_lengths_masses_and_centres_by_hand():
+    assert link_lengths(CFG) == pytest.approx([0.12, 0.1, 0.1, 0.12], rel=1e-12)
+    assert link_masses(CFG) == pytest.approx([0.13, 0.2, 0.2, 0.13], rel=1e-12)
+    # link_0's frame is at joint_0, so it extends toward -x; the others extend toward +x
+    assert link_centres(CFG) == pytest.approx([-0.06, 0.05, 0.05, 0.06], rel=1e-12)
+    assert CFG.length_m == pytest.approx(0.44, rel=1e-12)  # 3 * 0.1 + 2 * 0.07
+    assert CFG.mass_kg == pytest.approx(0.66, rel=1e-12)  # 3 * 0.2 + 2 * 0.03
+
+
+def test_link_geometry_without_end_caps():
+    cfg = SnakeConfig(modules=2, module_length_m=0.2, end_cap_length_m=0.0, module_mass_kg=1.0, end_cap_mass_kg=0.0)
+    assert link_lengths(cfg) == pytest.approx([0.1, 0.2, 0.1], rel=1e-12)
+    assert link_masses(cfg) == pytest.approx([0.5, 1.0, 0.5], rel=1e-12)
+    assert link_centres(cfg) == pytest.approx([-0.05, 0.1, 0.05], rel=1e-12)
+
+
+def test_heading_quaternion():
+    assert heading_quaternion(math.pi / 2) == pytest.approx(YAW_90, abs=1e-15)
+    assert heading_quaternion(0.0) == (0.0, 0.0, 0.0, 1.0)
+    assert heading_quaternion(math.pi) == pytest.approx((0.0, 0.0, 1.0, 0.0), abs=1e-15)
+
+
+def test_rotate_by_hand():
+    q = np.array([YAW_90, PITCH_90, YAW_90, (0.0, 0.0, 0.0, 1.0), (1.0, 0.0, 0.0, 0.0)])
+    v = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 3.0], [1.0, 2.0, 3.0], [1.0, 2.0, 3.0]])
+    expected = [
+        [0.0, 1.0, 0.0],  # yaw +90: x -> y
+        [0.0, 0.0, -1.0],  # pitch +90 about y: x -> -z
+        [-2.0, 0.0, 3.0],  # yaw +90: y -> -x, z kept
+        [1.0, 2.0, 3.0],  # identity
+        [1.0, -2.0, -3.0],  # 180 about x
+    ]
+    np.testing.assert_allclose(_rotate(q, v), expected, atol=1e-15)
+
+
+def test_cross_is_numpy_cross_bit_for_bit():
+    rng = np.random.default_rng(4)
+    a, b = rng.normal(size=(7, 3)), rng.normal(size=(7, 3))
+    np.testing.assert_array_equal(_cross(a, b), np.cross(a, b))
+    np.testing.assert_array_equal(_cross(np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]])), [[0.0, 0.0, 1.0]])
+
+
+class FakeClient:
+    """The few PyBullet client calls `Snake` makes, answering with given link frames."""
+
+    URDF_USE_INERTIA_FROM_FILE = 1
+    URDF_USE_SELF_COLLISION = 2
+    URDF_USE_SELF_COLLISION_EXCLUDE_PARENT = 4
+
+    def __init__(self, positions, orientations, velocities=None):
+        self.positions = [tuple(p) for p in positions]
+        self.orientations = [tuple(o) for o in orientations]
+        n = len(self.positions)
+        self.velocities = [tuple(v) for v in (velocities if velocities is not None else np.zeros((n, 3)))]
+        self.calls = []
+
+    def loadURDF(self, path, basePosition, baseOrientation, flags):
+        self.calls.append(("loadURDF", flags))
+        return 7
+
+    def getNumJoints(self, body):
+        return len(self.positions) - 1
+
+    def changeDynamics(self, body, link, **kwargs):
+        self.calls.append(("changeDynamics", link, kwargs))
+
+    def resetJointState(self, body, joint, angle, velocity):
+        self.calls.append(("resetJointState", joint, angle, velocity))
+
+    def getBasePositionAndOrientation(self, body):
+        return self.positions[0], self.orientations[0]
+
+    def getBaseVelocity(self, body):
+        return self.velocities[0], (0.0, 0.0, 0.0)
+
+    def getLinkStates(self, body, joints, computeLinkVelocity=0, computeForwardKinematics=0):
+        out = []
+        for j in joints:
+            k = j + 1
+            pos, orn, vel = self.positions[k], self.orientations[k], self.velocities[k]
+            out.append(((0, 0, 0), (0, 0, 0, 1), (0, 0, 0), (0, 0, 0, 1), pos, orn, vel, (0, 0, 0)))
+        return out
+
+    def setJointMotorControlArray(self, body, joints, mode, **kwargs):
+        self.calls.append(("setJointMotorControlArray", joints, kwargs))
+
+
+def _spawn(client: FakeClient, cfg: SnakeConfig = CFG) -> Snake:
+    return Snake.spawn(client, cfg, "snake.urdf", (0.0, 0.0, 0.0), 0.0)
+
+
+def test_centroid_of_a_straight_snake_turned_90_degrees():
+    # Straight along its heading +y from joint_0 at (1, 2, 0.03). PyBullet reports the base at its
+    # centre of mass (link_0's centre, 0.06 m behind joint_0) and the other links at their
+    # proximal joints, 0.1 m apart. Centres: y = 1.94, 2.05, 2.15, 2.26 -> mean 2.1.
+    positions = [(1.0, 1.94, 0.03), (1.0, 2.0, 0.03), (1.0, 2.1, 0.03), (1.0, 2.2, 0.03)]
+    snake = _spawn(FakeClient(positions, [YAW_90] * 4))
+    np.testing.assert_allclose(snake.link_offsets, [[0, 0, 0], [0.05, 0, 0], [0.05, 0, 0], [0.06, 0, 0]], rtol=1e-12)
+    centres = snake.link_centres_world()
+    np.testing.assert_allclose(centres[:, 1], [1.94, 2.05, 2.15, 2.26], rtol=1e-12)
+    np.testing.assert_allclose(centres[:, [0, 2]], [[1.0, 0.03]] * 4, rtol=1e-12)
+    np.testing.assert_allclose(snake.centroid(), [1.0, 2.1, 0.03], rtol=1e-12)
+    kin_centres, _ = snake.kinematics()
+    np.testing.assert_allclose(kin_centres, centres, rtol=1e-12)
+
+
+def test_centroid_of_a_bent_snake():
+    # heading 0; the tail link turned 90 degrees (joint_2 is lateral): its centre is 0.06 m
+    # along +y from its frame at (0.2, 0, 0). Centres x: -0.06, 0.05, 0.15, 0.2; y: 0, 0, 0, 0.06
+    # -> centroid (0.34 / 4, 0.06 / 4, 0) = (0.085, 0.015, 0). A pitched middle link (dorsal
+    # joint_1, +90 about y) would put its centre 0.05 m below its frame instead.
+    identity = (0.0, 0.0, 0.0, 1.0)
+    positions = [(-0.06, 0.0, 0.0), (0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (0.2, 0.0, 0.0)]
+    snake = _spawn(FakeClient(positions, [identity, identity, identity, YAW_90]))
+    np.testing.assert_allclose(snake.centroid(), [0.085, 0.015, 0.0], atol=1e-15)
+    snake = _spawn(FakeClient(positions, [identity, identity, PITCH_90, identity]))
+    np.testing.assert_allclose(snake.link_centres_world()[2], [0.1, 0.0, -0.05], atol=1e-15)
+
+
+def test_link_speeds_are_the_norms_of_the_link_velocities():
+    positions = [(0.0, 0.0, 0.0)] * 4
+    velocities = [(3.0, 4.0, 0.0), (0.0, 0.0, 2.0), (1.0, 2.0, 2.0), (0.0, 0.0, 0.0)]
+    snake = _spawn(FakeClient(positions, [(0.0, 0.0, 0.0, 1.0)] * 4, velocities))
+    _, speeds = snake.kinematics()
+    np.testing.assert_allclose(speeds, [5.0, 2.0, 3.0, 0.0], rtol=1e-12)
+
+
+def test_spawn_applies_the_skin_to_every_link_and_the_damping_to_every_joint():
+    client = FakeClient([(0.0, 0.0, 0.0)] * 4, [(0.0, 0.0, 0.0, 1.0)] * 4)
+    _spawn(client, CFG.model_copy(update={"joint_damping": 0.25}))
+    assert client.calls[0] == ("loadURDF", 1 | 2 | 4)
+    skins = [c for c in client.calls if c[0] == "changeDynamics" and "lateralFriction" in c[2]]
+    assert [c[1] for c in skins] == [-1, 0, 1, 2]
+    assert skins[0][2]["anisotropicFriction"] == [0.3, 1.0, 1.0]
+    assert skins[0][2]["lateralFriction"] == 0.9
+    damping = [c for c in client.calls if c[0] == "changeDynamics" and "jointDamping" in c[2]]
+    assert [(c[1], c[2]["jointDamping"]) for c in damping] == [(0, 0.25), (1, 0.25), (2, 0.25)]
+
+
+def test_command_slew_limits_and_clips_the_setpoints():
+    # speed limit 2.2 rad/s at dt = 0.1 s: at most 0.22 rad per step; joint range +-1.0 rad
+    cfg = CFG.model_copy(update={"speed_limit_rad_s": 2.2, "joint_limit_rad": 1.0})
+    client = FakeClient([(0.0, 0.0, 0.0)] * 4, [(0.0, 0.0, 0.0, 1.0)] * 4)
+    snake = _spawn(client, cfg)
+    sent = snake.command(np.array([1.0, 0.4, 2.0]), np.array([0.0, 0.5, 0.9]), 0.1)
+    np.testing.assert_allclose(sent, [0.22, 0.4, 1.0], rtol=1e-12)
+    _, joints, kwargs = client.calls[-1]
+    assert joints == [0, 1, 2]
+    np.testing.assert_allclose(kwargs["targetPositions"], [0.22, 0.4, 1.0], rtol=1e-12)
+    np.testing.assert_allclose(kwargs["targetVelocities"], [2.2, -1.0, 1.0], rtol=1e-9)
+    assert kwargs["forces"] == [7.0] * 3
+    assert kwargs["positionGains"] == [0.3] * 3 and kwargs["velocityGains"] == [1.0] * 3
