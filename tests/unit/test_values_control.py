@@ -90,6 +90,18 @@ def test_the_jacobian_weights_the_torques_by_the_wave():
     assert new.amp_rate[0] == pytest.approx(0.34 / 0.96, rel=1e-12)
 
 
+def test_the_jacobian_wave_travels_with_time():
+    # omega = pi/2, phase = pi/2, joint at s = 0.5: sin(pi/2 - (pi/2) t + pi/2) = cos((pi/2) t) at
+    # t = 0 is sin(pi) = 0, at t = 1 is sin(pi/2) = 1, at t = 2 is sin(0) = 0, at t = 3 is -1
+    p = plane(omega=math.pi / 2, phase=math.pi / 2)
+    st = state_of(p, amp=0.5)
+    for t, wave in ((0.0, 0.0), (1.0, 1.0), (2.0, 0.0), (3.0, -1.0)):
+        np.testing.assert_allclose(law.jacobian(p, st, t), [[wave]], atol=1e-15)
+    # so at t = 1 the step sees F = tau: A'_new = 0.1 * 3 / 0.96 from rest at A0
+    new, _ = law.step_plane(p, st, 1.0, 0.1, np.array([3.0]))
+    assert new.amp_rate[0] == pytest.approx(0.3 / 0.96, rel=1e-12)
+
+
 def test_a_restoring_stiffness_step_by_hand():
     # no force, A = A0 - 0.2, at rest: A'_new = 0.1 * (0 - 6 * (-0.2)) / 0.96 = 0.12 / 0.96 = 0.125
     p = plane()
@@ -149,6 +161,9 @@ def test_a_window_born_mid_trial_starts_its_absition_at_zero():
     assert st.window_id.tolist() == [0, 1, 2, 3] and st.next_id == 4
     st.absition[:] = 0.3
     st.mode[:] = law.MODE_PDC
+    # t = 0.4: window 0's left edge is 0.25 * 0.4 + 1 = 1.1, exactly 1 + margin: still alive
+    edge, _ = law.step_plane(p, st, 0.4, 0.1, np.zeros(1))
+    assert edge.window_id.tolist() == [0, 1, 2, 3]
     # t = 0.5: window 0's left edge is 1.125 > 1 + margin: gone, its slot cleared
     new, _ = law.step_plane(p, st, 0.5, 0.1, np.zeros(1))
     assert new.window_id.tolist() == [-1, 1, 2, 3]
@@ -165,6 +180,23 @@ def test_a_window_born_mid_trial_starts_its_absition_at_zero():
     assert (new.amp[0], new.amp_rate[0], new.mode[0]) == (0.5, 0.0, law.MODE_NC)
     assert new.absition[0] == pytest.approx(-0.0125, rel=REL)
     assert new.absition[1] == pytest.approx(0.3 - 0.0125 * 2, rel=REL)  # two steps, held at A0
+
+
+def test_initial_and_stepped_setpoints_of_both_planes():
+    # 4 joints, s = 0, 1/3, 2/3, 1; lateral joints 0 and 2 (s = 0, 2/3), dorsal 1 and 3. One static
+    # window per plane (weight 1). Lateral: A0 = pi/5, sin(3 pi s + pi/2) = 1 at s = 0 and s = 2/3.
+    # Dorsal: A0 = 0 and offset 0.1: theta = 0.1.
+    controller = ControllerConfig(
+        lateral=PlaneConfig(windows=1, window_travel=False, phase_rad=math.pi / 2, temporal_frequency_rad_s=0.0),
+        dorsal=DorsalPlaneConfig(windows=1, window_travel=False, offset_rad=0.1),
+    )
+    params = controller_params(SnakeConfig(modules=4), controller, "NC", 0.25)
+    state = law.init_controller(params)
+    np.testing.assert_allclose(state.theta, [math.pi / 5, 0.1, math.pi / 5, 0.1], rtol=1e-12)
+    state, theta = law.step(params, state, np.zeros(4))
+    np.testing.assert_allclose(theta, [math.pi / 5, 0.1, math.pi / 5, 0.1], rtol=1e-12)
+    np.testing.assert_array_equal(state.theta, theta)
+    assert state.t == 0.25
 
 
 def test_setpoints_are_for_the_end_of_the_step():

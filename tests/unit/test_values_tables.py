@@ -13,6 +13,7 @@ import math
 import pytest
 
 from harness.config.schema import ExperimentConfig
+from harness.errors import HarnessError
 from harness.outputs.tables import (
     TRIAL_COLUMNS,
     read_trials_csv,
@@ -181,9 +182,12 @@ def test_write_tables_from_trial_records(tmp_path):
         if math.isnan(row["velocity_bl_per_min"]):
             record["metrics"] = {"wall_s": 1.5}
     _write_records(tmp_path, records)
-    (tmp_path / "trials" / "broken").mkdir()
-    (tmp_path / "trials" / "broken" / "trial.json").write_text('{"trial_id": ')  # half-written: skipped
+    (tmp_path / "trials" / "0_broken").mkdir()  # listed first
+    (tmp_path / "trials" / "0_broken" / "trial.json").write_text('{"trial_id": ')  # half-written: skipped
+    (tmp_path / "trials" / "1_no_id").mkdir()
+    (tmp_path / "trials" / "1_no_id" / "trial.json").write_text('{"status": "ok"}')  # not a trial record
     out = write_tables(tmp_path, plot=False)
+    assert out["summary"] == summarize(read_trials_csv(tmp_path / "trials.csv"))
     assert out["markdown"] == SUMMARY_MD.replace("Fig5", tmp_path.name)
     assert (tmp_path / "summary.md").read_text() == out["markdown"]
     assert (tmp_path / "summary.csv").read_text() == SUMMARY_CSV
@@ -196,6 +200,7 @@ def test_write_tables_from_trial_records(tmp_path):
 
 def test_write_tables_keeps_only_the_planned_trials(tmp_path):
     # trials of a larger earlier batch stay on disk but are not in this experiment's table
+    # DS_p00_r00 is listed before the planned NC_p00_r00
     _write_records(tmp_path, [_record("NC", 0, 0, "ok", 0.75), _record("NC", 0, 1, "ok", 9.0), _record("DS", 0, 0, "ok", 9.0)])
     cfg = ExperimentConfig.model_validate({"name": "small", "controllers": ["NC"], "trial": {"poses": 1, "repeats": 1}})
     out = write_tables(tmp_path, cfg, plot=False)
@@ -215,3 +220,28 @@ def test_write_tables_from_a_committed_trials_csv(tmp_path):
         "NC,0.75,0.75,nan,nan,0.75,0.75,1,0\n"
         "DS,nan,nan,nan,nan,nan,nan,0,1\n"
     )
+
+
+def test_std_of_two_trials_and_spread_of_two_poses():
+    # [1, 3]: sample std sqrt(2); one trial per pose: pose means 1 and 3, spread sqrt(2) too
+    s = summarize([_row("NDC", 0, 0, "ok", 1.0), _row("NDC", 1, 0, "ok", 3.0)])["controllers"]["NDC"]
+    assert s["std"] == pytest.approx(math.sqrt(2.0), rel=1e-12)
+    assert s["pose_spread"] == pytest.approx(math.sqrt(2.0), rel=1e-12)
+
+
+def test_a_reason_with_line_breaks_round_trips(tmp_path):
+    record = _record("DS", 0, 0, "failed", None, reason="exception: OSError: a\r\nb\nc", metrics={"wall_s": 1.5})
+    (tmp_path / "trials.csv").write_text(trials_csv_text([row_from_record(record)]), newline="")
+    (row,) = read_trials_csv(tmp_path / "trials.csv")
+    assert row["reason"] == "exception: OSError: a\r\nb\nc"
+
+
+def test_write_tables_draws_fig5(tmp_path):
+    (tmp_path / "trials.csv").write_text(TRIALS_HEADER + OK_LINE + CRASH_LINE)
+    write_tables(tmp_path)
+    assert (tmp_path / "fig5_velocity.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_write_tables_without_anything_to_tabulate(tmp_path):
+    with pytest.raises(HarnessError, match=r"no trial records \(trials/\*/trial.json\) and no trials.csv"):
+        write_tables(tmp_path, plot=False)
