@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from harness.config.schema import ExperimentConfig
-from harness.sim.trial import JOINT_SPEED_FAILURE, check_stability, mode_statistics, score
+from harness.sim.metrics import JOINT_SPEED_FAILURE, check_stability, mode_statistics, score
+from harness.sim.timeseries import TrialSeries
 
 REL = 1e-12
 
@@ -30,15 +31,19 @@ def _cfg(**trial) -> ExperimentConfig:
 def _series(t: np.ndarray, centroid: np.ndarray) -> dict[str, np.ndarray]:
     """A trial's logged arrays (the keys of timeseries.npz), one window per plane, always NC."""
     n = len(t)
-    out = {"t": t, "centroid": centroid}
+    out = {"t": t, "centroid": centroid, "max_link_speed": np.zeros(n)}
+    for key in ("q", "tau_ext", "setpoint"):
+        out[key] = np.zeros((n, 2))
     for plane in ("lateral", "dorsal"):
+        for key in ("amp", "amp_rate", "absition"):
+            out[f"{plane}_{key}"] = np.zeros((n, 1))
         out[f"{plane}_mode"] = np.zeros((n, 1), dtype=np.int8)
         out[f"{plane}_window_id"] = np.zeros((n, 1), dtype=np.int64)
     return out
 
 
 def _score(arrays: dict[str, np.ndarray], cfg: ExperimentConfig, wall_s: float) -> dict:
-    return score(arrays, cfg, None, wall_s)
+    return score(TrialSeries.from_arrays(arrays), cfg, wall_s)
 
 
 # Control rate 2 Hz: samples every 0.5 s; the path is sampled every 2 samples (once per simulated

@@ -13,10 +13,10 @@ import json
 
 import pytest
 
-from harness.batch.runner import RECORD_VERSION, TrialSpec, _HASH_EXCLUDE, check_same_experiment, config_hash, is_finished, plan_trials, trial_id
+from harness.experiment.plan import HASH_EXCLUDE, RECORD_VERSION, TrialSpec, check_same_experiment, config_hash, is_finished, plan_trials, trial_id
 from harness.config.load import dump_resolved
 from harness.config.schema import ExperimentConfig
-from harness.errors import HarnessError
+from harness.core.errors import HarnessError
 
 NOT_RESULT_AFFECTING_SECTIONS = {"name", "controllers", "video"}
 NOT_RESULT_AFFECTING_LEAVES = {("trial", "poses"), ("trial", "repeats"), ("trial", "wall_time_limit_s")}
@@ -108,7 +108,7 @@ def test_every_result_affecting_leaf_changes_the_hash_and_no_other_does(world):
 
 
 def test_hash_exclusions_are_the_declared_ones():
-    assert _HASH_EXCLUDE == {"name": True, "controllers": True, "video": True, "trial": {"poses", "repeats", "wall_time_limit_s"}}
+    assert HASH_EXCLUDE == {"name": True, "controllers": True, "video": True, "trial": {"poses", "repeats", "wall_time_limit_s"}}
 
 
 def test_hash_covers_the_trial_not_its_id_or_video():

@@ -91,6 +91,9 @@ class FakeClient:
     def resetJointState(self, body, joint, angle, velocity):
         self.calls.append(("resetJointState", joint, angle, velocity))
 
+    def getJointStates(self, body, joints):
+        return [(0.0, 0.0, (0.0,) * 6, 0.0) for _ in joints]
+
     def getBasePositionAndOrientation(self, body):
         return self.positions[0], self.orientations[0]
 

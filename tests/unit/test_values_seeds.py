@@ -10,9 +10,10 @@ import json
 
 import numpy as np
 
-from harness.batch.seeds import POSE_KEY, REPEAT_KEY, WORLD_KEY, TrialSeeds, derived_world_seed, trial_seeds, world_seed
+from harness.core.seeds import POSE_KEY, REPEAT_KEY, WORLD_KEY, TrialSeeds, derived_world_seed, trial_seeds, world_seed
 from harness.config.schema import ExperimentConfig
-from harness.batch.runner import config_hash, execute_trial, plan_trials
+from harness.experiment.batch import execute_trial
+from harness.experiment.plan import config_hash, plan_trials
 
 
 def test_spawn_keys_are_exact():
@@ -52,12 +53,12 @@ def test_generators_draw_from_the_spawn_keys():
 
 def test_the_controller_is_in_no_key(tmp_path, monkeypatch):
     """The batch runner records the seeds it hands each trial: the same for every controller."""
-    import harness.sim.trial
+    import harness.experiment.batch
 
     def no_simulation(*args, **kwargs):
         raise RuntimeError("not simulated")
 
-    monkeypatch.setattr(harness.sim.trial, "run_trial", no_simulation)
+    monkeypatch.setattr(harness.experiment.batch, "run_trial", no_simulation)
     cfg = ExperimentConfig.model_validate({"seed": 2020, "trial": {"poses": 2, "repeats": 2}})
     offsets = {"lateral": 0.0, "dorsal": 0.0, "source": None}
     by_trial = {}

@@ -13,8 +13,8 @@ import math
 import pytest
 
 from harness.config.schema import ExperimentConfig
-from harness.errors import HarnessError
-from harness.outputs.tables import (
+from harness.core.errors import HarnessError
+from harness.experiment.tables import (
     TRIAL_COLUMNS,
     read_trials_csv,
     row_from_record,
