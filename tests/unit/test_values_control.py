@@ -6,6 +6,7 @@ the expected values are derived in the comments. No simulator runs.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -199,6 +200,85 @@ def test_initial_and_stepped_setpoints_of_both_planes():
     assert state.t == 0.25
 
 
+@pytest.mark.parametrize("modules", [8, 7])
+def test_both_planes_in_one_pass_equal_each_plane_alone(modules):
+    # `step` evaluates both planes' windows together when both are enabled with as many joints
+    # (8 modules: 4 + 4); it must give what `step_plane` gives per plane, travelling windows with
+    # empty slots included. With 7 modules (4 + 3 joints) `step` runs `step_plane` per plane.
+    params = controller_params(SnakeConfig(modules=modules), ControllerConfig(), "DS", 1.0 / 60.0, (0.02, -0.01))
+    assert (params.pair is not None) == (modules == 8)
+    state = law.init_controller(params)
+    lat, dor = state.lateral, state.dorsal
+    rng = np.random.default_rng(8)
+    empty_seen = False
+    for _ in range(240):
+        tau = rng.normal(0.0, 2.0, modules)
+        t = state.t  # the controller's clock: a sum of dt, not k / 60
+        lat, theta_lat = law.step_plane(params.lateral, lat, t, 1.0 / 60.0, tau[params.lateral_joints])
+        dor, theta_dor = law.step_plane(params.dorsal, dor, t, 1.0 / 60.0, tau[params.dorsal_joints])
+        state, theta = law.step(params, state, tau)
+        np.testing.assert_array_equal(theta[params.lateral_joints], theta_lat)
+        np.testing.assert_array_equal(theta[params.dorsal_joints], theta_dor)
+        for one, both in ((lat, state.lateral), (dor, state.dorsal)):
+            for name in ("window_id", "amp", "amp_rate", "absition", "mode"):
+                np.testing.assert_array_equal(getattr(both, name), getattr(one, name))
+        empty_seen |= bool(np.any(state.lateral.window_id < 0))
+    assert empty_seen
+
+
+def _without_cache(st: law.PlaneState) -> law.PlaneState:
+    return law.PlaneState(st.window_id.copy(), st.amp.copy(), st.amp_rate.copy(), st.absition.copy(), st.mode.copy(), st.next_id)
+
+
+def _same_step(p, st, t, tau):
+    """A step from st, and the same step from st without its kept weights, agree exactly."""
+    a, theta_a = law.step_plane(p, st, t, 0.1, tau)
+    b, theta_b = law.step_plane(p, _without_cache(st), t, 0.1, tau)
+    np.testing.assert_array_equal(theta_a, theta_b)
+    for name in ("window_id", "amp", "amp_rate", "absition", "mode"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    return a
+
+
+def test_kept_window_weights_are_used_only_for_their_own_time_and_params():
+    # travelling windows; a state keeps the weights of the time it was stepped to (t + dt). A step
+    # at another time, or with other parameters, must not reuse them.
+    p = plane(window_length=0.5, slope=50.0, travel=True, omega=math.pi / 4, s=np.array([0.0, 0.3, 0.7, 1.0]))
+    tau = np.array([1.0, -2.0, 0.5, 3.0])
+    st, _ = law.step_plane(p, law.init_plane(p), 0.0, 0.1, tau)  # weights kept for t = 0.1
+    _same_step(p, st, 0.1, tau)  # the kept time
+    _same_step(p, st, 0.37, tau)  # another time, same windows
+    other = dataclasses.replace(p, slope=20.0, eta=2.0)  # other windows' shape and wave
+    _same_step(other, st, 0.1, tau)
+    # a window leaving at the tail: the kept weights are those of the windows before
+    late, _ = law.step_plane(p, law.init_plane(p), 0.4, 0.1, tau)  # kept for t = 0.5
+    assert late.window_id.tolist() == [0, 1, 2, 3]
+    after = _same_step(p, late, 0.5, tau)
+    assert after.window_id.tolist() == [-1, 1, 2, 3]
+    # a window born at the head (t = 1.7, see above): the kept weights have no row for it
+    before_birth, _ = law.step_plane(p, after, 1.6, 0.1, tau)  # kept for t = 1.7
+    born = _same_step(p, before_birth, 1.7, tau)
+    assert born.window_id.tolist() == [4, 1, 2, 3]
+    assert born.amp_rate[0] != 0.0  # the newborn window feels the torques at once
+
+
+def test_setpoints_with_a_wave_that_is_not_one():
+    # joint at s = 0.5, eta = pi, phase = -pi/3: sin(pi/6) = 1/2; theta = 0.05 + 0.75 / 2
+    p = plane(stiffness=0.0, offset=0.05, phase=-math.pi / 3)
+    theta = law.setpoints(p, state_of(p, amp=0.75), 0.0)
+    assert theta == pytest.approx([0.05 + 0.75 * math.sin(math.pi / 6)], rel=REL)
+    assert theta[0] == pytest.approx(0.425, rel=1e-12)
+
+
+def test_an_amplitude_landing_exactly_on_the_clamp_keeps_its_rate():
+    # M = 1, B = K = 0, no force, dt = 0.125: A' stays 1, A = 0.5 + 0.125 = 0.625 = max_amp
+    p = plane(mass=1.0, damping=0.0, stiffness=0.0, max_amp=0.625)
+    new, _ = law.step_plane(p, state_of(p, amp=0.5, amp_rate=1.0), 0.0, 0.125, np.array([0.0]))
+    assert (new.amp[0], new.amp_rate[0]) == (0.625, 1.0)
+    new, _ = law.step_plane(p, state_of(p, amp=-0.5, amp_rate=-1.0), 0.0, 0.125, np.array([0.0]))
+    assert (new.amp[0], new.amp_rate[0]) == (-0.625, -1.0)
+
+
 def test_setpoints_are_for_the_end_of_the_step():
     # held A = 0.75, kappa = 0.05, wave sin(pi * 0.5 - (pi/2) (t + dt) + pi/2); t + dt = 1: sin(pi/2)
     p = plane(stiffness=0.0, omega=math.pi / 2, phase=math.pi / 2, offset=0.05)
@@ -217,12 +297,13 @@ def test_setpoints_are_clipped_to_the_joint_range():
 
 
 def test_a_disabled_plane_is_held_straight_and_its_state_frozen():
-    p = plane(enabled=False, offset=0.3)
+    p = plane(enabled=False, offset=0.3, s=np.array([0.0, 0.5, 1.0]))
     st = state_of(p, amp=0.75)
-    new, theta = law.step_plane(p, st, 0.0, 0.1, np.array([5.0]))
+    new, theta = law.step_plane(p, st, 0.0, 0.1, np.array([5.0, 5.0, 5.0]))
     assert new is st
-    np.testing.assert_array_equal(theta, [0.0])
-    np.testing.assert_array_equal(law.setpoints(p, st, 0.0), [0.0])
+    assert theta.shape == (3,) and theta.tolist() == [0.0, 0.0, 0.0]
+    straight = law.setpoints(p, st, 0.0)
+    assert straight.shape == (3,) and straight.tolist() == [0.0, 0.0, 0.0]
 
 
 # ---------------------------------------------------------------------------- DS latch ---
@@ -279,6 +360,29 @@ def test_initial_modes_and_codes():
         assert st.amp_rate.tolist() == [0.0] * 3 and st.absition.tolist() == [0.0] * 3
 
 
+def test_a_slot_left_empty_at_the_start_holds_zeros():
+    # L = 0.5, m = 20 (margin 0.25): slot_count = floor(2 / 0.5) + 1 = 5, but at t = 0 only the
+    # ids whose right edge (2 - id) 0.5 + 0.5 > -0.25 are born: 0..3. Slot 4 stays empty. (At
+    # t = 1, speed 0.3, window 4's right edge would be 0.3 - 0.5 = -0.2: born too.)
+    p = plane(window_length=0.5, slope=20.0, travel=True, omega=0.3 * math.pi, filter=law.FILTER_CODES["PDC"])
+    assert (p.slots, p.c, p.speed) == (5, 2, pytest.approx(0.3))
+    st = law.init_plane(p)
+    assert st.window_id.tolist() == [0, 1, 2, 3, -1] and st.next_id == 4
+    assert st.amp.tolist() == [0.5, 0.5, 0.5, 0.5, 0.0]
+    assert st.amp_rate.tolist() == [0.0] * 5 and st.absition.tolist() == [0.0] * 5
+    assert st.mode.tolist() == [law.MODE_PDC] * 4 + [0]
+
+
+def test_state_arrays_have_the_documented_dtypes():
+    # (PDC: the window dying at t = 0.5 changes a mode from PDC to 0, so new arrays are made)
+    for p in (plane(), plane(window_length=0.5, slope=50.0, travel=True, omega=math.pi / 4, filter=law.FILTER_CODES["PDC"])):
+        st = law.init_plane(p)
+        for _ in range(2):
+            assert (st.window_id.dtype, st.mode.dtype) == (np.int64, np.int8)
+            assert st.amp.dtype == st.amp_rate.dtype == st.absition.dtype == np.float64
+            st, _ = law.step_plane(p, st, 0.5, 0.1, np.ones(len(p.s)))
+
+
 # ---------------------------------------------------------------------------- windows ---
 def test_window_counts_by_hand():
     assert win.initial_window_count(1.0 / 3.0) == 3
@@ -299,8 +403,9 @@ def test_window_counts_by_hand():
 
 def test_sigmoid_and_window_weights_by_hand():
     # sigmoid(ln 3) = 1 / (1 + 1/3) = 3/4
-    x = np.array([-math.log(3.0), 0.0, math.log(3.0), 800.0, -800.0])
-    np.testing.assert_allclose(win.sigmoid(x), [0.25, 0.5, 0.75, 1.0, 0.0], rtol=REL, atol=0.0)
+    # sigmoid(ln 1.5) = 1 / (1 + 1/1.5) = 0.6 (an argument between 0 and 1)
+    x = np.array([-math.log(3.0), 0.0, math.log(3.0), 800.0, -800.0, math.log(1.5), -math.log(1.5)])
+    np.testing.assert_allclose(win.sigmoid(x), [0.25, 0.5, 0.75, 1.0, 0.0, 0.6, 0.4], rtol=REL, atol=0.0)
     # slope ln 3, joint at s = 1, window [0, 2]: sigmoid(ln 3) - sigmoid(-ln 3) = 0.5;
     # window [1, 3]: 0.5 - sigmoid(-2 ln 3) = 0.5 - 0.1 = 0.4
     w = win.window_weights(np.array([1.0]), np.array([0.0, 1.0]), np.array([2.0, 3.0]), math.log(3.0))

@@ -61,8 +61,11 @@ CENTROID = np.array(
 )
 
 
+START = np.array([2.0, -1.0, 0.5])  # the series starts away from the origin
+
+
 def test_score_is_planar_in_body_lengths_including_the_end_pieces():
-    m = _score(_series(T, CENTROID), _cfg(), wall_s=2.0)
+    m = _score(_series(T, CENTROID + START), _cfg(), wall_s=2.0)
     assert m["sim_s"] == 2.5
     # planar |(6, 8)| = 10 m (3-D would be sqrt(100 + 49))
     assert m["displacement_m"] == pytest.approx(10.0, rel=REL)
@@ -78,7 +81,7 @@ def test_score_is_planar_in_body_lengths_including_the_end_pieces():
 
 def test_score_path_does_not_double_count_an_end_point_on_the_grid():
     # 5 samples: path points k = 0, 2, 4 and k = 4 is also the end point
-    m = _score(_series(T[:5], CENTROID[:5]), _cfg(), wall_s=1.0)
+    m = _score(_series(T[:5], CENTROID[:5] + START), _cfg(), wall_s=1.0)
     assert m["path_length_m"] == pytest.approx(7.0, rel=REL)  # 3 + 4
     assert m["sim_s"] == 2.0
     assert m["displacement_m"] == pytest.approx(5.0, rel=REL)
@@ -104,6 +107,19 @@ def test_score_path_of_a_sub_hertz_control_rate_uses_every_sample():
     m = _score(_series(t, centroid), cfg, wall_s=1.0)
     assert m["path_length_m"] == pytest.approx(9.0, rel=REL)
     assert m["displacement_m"] == pytest.approx(3.0, rel=REL)
+
+
+def test_score_of_a_trial_shorter_than_a_second():
+    # two samples 0.5 s apart (it failed at its second step): 0.75 m = 1 BL in 0.5 s = 120 BL/min;
+    # the wall clock took 0.25 s: real-time factor 2
+    t = np.array([0.0, 0.5])
+    centroid = np.array([[1.0, 1.0, 0.0], [1.45, 1.6, 0.0]])  # (0.45, 0.6): 0.75 m
+    m = _score(_series(t, centroid), _cfg(), wall_s=0.25)
+    assert m["sim_s"] == 0.5
+    assert m["displacement_bl"] == pytest.approx(1.0, rel=REL)
+    assert m["velocity_bl_per_min"] == pytest.approx(120.0, rel=REL)
+    assert m["path_length_m"] == pytest.approx(0.75, rel=REL)
+    assert m["real_time_factor"] == pytest.approx(2.0, rel=REL)
 
 
 def test_score_of_a_trial_that_failed_at_its_first_sample():
@@ -218,6 +234,17 @@ def test_joint_limit_tolerance(beyond, fails, sign):
         assert reason is None
 
 
+def test_joint_exactly_at_the_tolerance_passes():
+    # limit 0.25, q = 0.45: 0.45 - 0.25 == 0.2 exactly in floating point; the rule is "> 0.2"
+    cfg = ExperimentConfig.model_validate({"snake": {"joint_limit_rad": 0.25}})
+    q, qd, centres, speeds = _stable_state()
+    q[1] = 0.45
+    assert float(q[1]) - 0.25 == 0.2
+    assert check_stability(q, qd, centres, speeds, cfg) is None
+    q[1] = np.nextafter(0.45, 1.0)
+    assert check_stability(q, qd, centres, speeds, cfg) is not None
+
+
 def test_joint_limit_is_the_configured_one():
     cfg = ExperimentConfig.model_validate({"snake": {"joint_limit_rad": 1.0}})
     q, qd, centres, speeds = _stable_state()
@@ -250,6 +277,12 @@ def test_one_step_launch_rule(factor, fails):
         assert reason is None
 
 
+def test_above_the_limit_without_a_duration_is_not_a_launch():
+    q, qd, centres, speeds = _stable_state()
+    speeds[3] = 19.0  # above 5 m/s, below 4 x 5; fast_for_s defaults to 0: just started
+    assert check_stability(q, qd, centres, speeds, ExperimentConfig()) is None
+
+
 def test_launch_window_rule():
     cfg = ExperimentConfig()  # 5 m/s for 0.1 s
     q, qd, centres, speeds = _stable_state()
@@ -261,6 +294,9 @@ def test_launch_window_rule():
     assert check_stability(q, qd, centres, speeds, cfg, fast_for_s=5 / 60) is None
     # 6 steps counted as 6 * (1/60), which is 0.1 up to rounding
     assert check_stability(q, qd, centres, speeds, cfg, fast_for_s=6 * (1 / 60)) is not None
+    # the window is "at least launch_window_s", with 1e-9 s of slack for the step count's rounding
+    assert check_stability(q, qd, centres, speeds, cfg, fast_for_s=0.1 - 1e-9) is not None
+    assert check_stability(q, qd, centres, speeds, cfg, fast_for_s=0.1 - 2e-9) is None
     # at the limit, not above it: never launched
     speeds[0] = 5.0
     assert check_stability(q, qd, centres, speeds, cfg, fast_for_s=10.0) is None
@@ -292,6 +328,14 @@ def test_out_of_the_world(centre, fails):
     centres[2] = centre
     reason = check_stability(q, qd, centres, speeds, ExperimentConfig())
     assert reason == ("robot out of the world (beyond world.extent_m = 10.0 m)" if fails else None)
+
+
+def test_out_of_the_world_is_per_link():
+    # two links 7 m and 8 m from the origin: each inside 10 m (together |.| = sqrt(113) > 10)
+    q, qd, centres, speeds = _stable_state()
+    centres[0] = (7.0, 0.0, 0.0)
+    centres[4] = (0.0, 8.0, 0.0)
+    assert check_stability(q, qd, centres, speeds, ExperimentConfig()) is None
 
 
 @pytest.mark.parametrize("which", ["q", "qd", "centres"])

@@ -201,3 +201,25 @@ def test_same_experiment_check_names_the_changed_fields(tmp_path):
 def test_same_experiment_check_without_earlier_trials(tmp_path):
     (tmp_path / "config.resolved.yaml").write_text(dump_resolved(ExperimentConfig()))
     check_same_experiment(ExperimentConfig.model_validate({"seed": 5}), tmp_path)  # no trials/ folder yet
+
+
+def test_same_experiment_check_lists_up_to_four_fields(tmp_path):
+    _results_folder(tmp_path, ExperimentConfig())
+    four = {"seed": 3, "snake": {"modules": 12, "diameter_m": 0.06}, "trial": {"duration_s": 10.0}}
+    message = r"\(seed, snake.diameter_m, snake.modules, trial.duration_s changed\); use --fresh to replace them, or --out for a new folder$"
+    with pytest.raises(HarnessError, match=message):
+        check_same_experiment(ExperimentConfig.model_validate(four), tmp_path)
+
+
+def test_same_experiment_check_ignores_an_unreadable_earlier_config(tmp_path):
+    (tmp_path / "trials").mkdir()
+    (tmp_path / "config.resolved.yaml").write_text("snake: {modules: [\n")
+    check_same_experiment(ExperimentConfig.model_validate({"seed": 5}), tmp_path)
+
+
+def test_same_experiment_check_sees_fields_of_one_side_only(tmp_path):
+    # flat -> peg array: the type changed, and the peg fields exist on one side only
+    _results_folder(tmp_path, ExperimentConfig())
+    pegs = ExperimentConfig.model_validate({"world": {"type": "peg_array"}})
+    with pytest.raises(HarnessError, match=r"\(world.density_per_m2, world.diameter_m, world.friction, world.height_m and 4 more changed\)"):
+        check_same_experiment(pegs, tmp_path)
