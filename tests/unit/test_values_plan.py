@@ -9,21 +9,40 @@ not to change a result.
 from __future__ import annotations
 
 import copy
+import inspect
 import json
+import typing
 
 import pytest
 
 from harness.experiment.plan import HASH_EXCLUDE, RECORD_VERSION, TrialSpec, check_same_experiment, config_hash, is_finished, plan_trials, trial_id
 from harness.config.load import dump_resolved
+from pydantic import BaseModel
+
+from harness.config import schema
 from harness.config.schema import ExperimentConfig
 from harness.core.errors import HarnessError
 
-NOT_RESULT_AFFECTING_SECTIONS = {"name", "controllers", "video"}
+NOT_RESULT_AFFECTING_SECTIONS = {"name", "controllers", "reference_controller", "video"}
 NOT_RESULT_AFFECTING_LEAVES = {("trial", "poses"), ("trial", "repeats"), ("trial", "wall_time_limit_s")}
-STRING_CHOICES = (
-    "NC", "NDC", "PDC", "DS", "capsule", "cylinder", "all", "first_repeat", "mp4", "webm", "png", "tiny", "egl",
-    "flat", "peg_array", "rock_pile", "other-name",
-)  # fmt: skip
+
+
+def _literal_values(annotation):
+    if typing.get_origin(annotation) is typing.Literal:
+        return list(typing.get_args(annotation))
+    return [v for arg in typing.get_args(annotation) for v in _literal_values(arg)]
+
+
+# every value a Literal field of the schema allows, and a name
+STRING_CHOICES = tuple(
+    dict.fromkeys(
+        value
+        for _, model in inspect.getmembers(schema, inspect.isclass)
+        if issubclass(model, BaseModel)
+        for field in model.model_fields.values()
+        for value in _literal_values(field.annotation)
+    )
+) + ("other-name",)
 SPEC = TrialSpec("NC_p00_r00", "NC", 0, 0, False)
 
 
@@ -55,7 +74,7 @@ def _candidates(value):
     if isinstance(value, str):
         return [c for c in STRING_CHOICES if c != value]
     if value is None:
-        return [1, 0.05, [-1.0, 1.0], "other-name"]
+        return [1, 0.05, [-1.0, 1.0], *STRING_CHOICES]
     raise AssertionError(f"unexpected leaf {value!r}")
 
 
@@ -102,13 +121,16 @@ def test_every_result_affecting_leaf_changes_the_hash_and_no_other_does(world):
     assert stuck == (set() if world == "flat" else {("world", "type")})
     # the walk saw every section
     assert {p[0] for p in changed} == {"seed", "world", "snake", "controller", "trial"}
-    assert {p[0] for p in unchanged} == {"name", "controllers", "video", "trial"}
+    assert {p[0] for p in unchanged} == {"name", "controllers", "reference_controller", "video", "trial"}
     assert NOT_RESULT_AFFECTING_LEAVES <= unchanged and ("video", "camera", "fov_deg") in unchanged
     assert len(changed) > 60
 
 
 def test_hash_exclusions_are_the_declared_ones():
-    assert HASH_EXCLUDE == {"name": True, "controllers": True, "video": True, "trial": {"poses", "repeats", "wall_time_limit_s"}}
+    assert HASH_EXCLUDE == {
+        "name": True, "controllers": True, "reference_controller": True, "video": True,
+        "trial": {"poses", "repeats", "wall_time_limit_s"},
+    }  # fmt: skip
 
 
 def test_hash_covers_the_trial_not_its_id_or_video():
@@ -124,8 +146,8 @@ def test_hash_value_is_stable():
     # Pinned: a refactor that changes the hash of an unchanged config makes every finished trial
     # of every results folder run again. Change this literal only with RECORD_VERSION or a
     # result-affecting config change.
-    assert RECORD_VERSION == 1
-    assert config_hash(ExperimentConfig(), SPEC) == "b9ae219d6d37cc1c"
+    assert RECORD_VERSION == 2
+    assert config_hash(ExperimentConfig(), SPEC) == "0af366f339f6beec"
 
 
 def _write_trial(folder, record):

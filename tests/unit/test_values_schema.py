@@ -40,6 +40,8 @@ COMPANIONS = {
     ("PegArrayWorld", "diameter_m", "le"): {"min_spacing_m": 1.5},  # spacing > diameter
     ("PegArrayWorld", "min_spacing_m", "gt"): {"diameter_m": TINY},
 }
+for _world in ("WorldBase", "FlatWorld", "PegArrayWorld", "RockPileWorld"):  # start inside the world
+    COMPANIONS[(_world, "extent_m", "gt")] = {"start_region": {"center_m": [0.0, 0.0], "size_m": [0.0, 0.0]}}
 # Where no value right on the bound can pass the model validator, the nearest that can:
 INSIDE = {
     ("TrialConfig", "control_rate_hz", "gt"): 240.0 / 2**20,  # must divide physics_rate_hz

@@ -14,6 +14,7 @@ import pytest
 
 from harness.config.schema import ExperimentConfig
 from harness.core.errors import HarnessError
+from harness.experiment.stats import METHOD_NOTE
 from harness.experiment.tables import (
     TRIAL_COLUMNS,
     read_trials_csv,
@@ -83,25 +84,34 @@ def test_pose_spread_is_over_pose_means_not_over_trials():
     assert (s["worst_pose"], s["best_pose"]) == (1.0, 6.0)
 
 
+# Paired with NC on the (pose, repeat) where both finished ok: NC with itself, 4 pairs, all
+# differences 0; DS (0, 0): 4 - 1 = 3 on its one pair, ZZ (1, 0): 7 - 5 = 2; one pair, one pose:
+# every bootstrap resample is that pair, so the interval is [3, 3] ([2, 2]), and no pose spread
+# (fewer than 2 poses). AA has no pair.
+PAIRED_HEADER = "reference,paired_n,diff_mean,diff_ci_low,diff_ci_high,wins,spread_diff,spread_diff_ci_low,spread_diff_ci_high"
 SUMMARY_CSV = (
-    "controller,pose_0,pose_1,mean,std,pose_spread,worst_pose,best_pose,n_ok,n_failed\n"
-    f"NC,2.0,5.0,2.75,{NC_STD!r},{NC_SPREAD!r},2.0,5.0,4,1\n"
-    "DS,4.0,nan,4.0,nan,nan,4.0,4.0,1,0\n"
-    "AA,nan,nan,nan,nan,nan,nan,nan,0,1\n"
-    "ZZ,nan,7.0,7.0,nan,nan,7.0,7.0,1,0\n"
+    f"controller,pose_0,pose_1,mean,std,pose_spread,worst_pose,best_pose,n_ok,n_failed,{PAIRED_HEADER}\n"
+    f"NC,2.0,5.0,2.75,{NC_STD!r},{NC_SPREAD!r},2.0,5.0,4,1,NC,4,0.0,0.0,0.0,0,0.0,0.0,0.0\n"
+    "DS,4.0,nan,4.0,nan,nan,4.0,4.0,1,0,NC,1,3.0,3.0,3.0,1,nan,nan,nan\n"
+    "AA,nan,nan,nan,nan,nan,nan,nan,0,1,NC,0,nan,nan,nan,0,nan,nan,nan\n"
+    "ZZ,nan,7.0,7.0,nan,nan,7.0,7.0,1,0,NC,1,2.0,2.0,2.0,1,nan,nan,nan\n"
 )
 SUMMARY_MD = (
     "### Fig5: velocity of the geometric centre [body lengths / min]\n"
     "\n"
     "Mean over the repeats of each initial pose; mean and standard deviation over all trials; "
-    "pose spread = standard deviation of the pose means.\n"
+    "pose spread = standard deviation of the pose means. Paired with NC: mean difference with its "
+    "95 % interval, wins/pairs, and the pose spread difference with its 95 % interval.\n"
     "\n"
-    "| controller | pose 0 | pose 1 | mean | std | pose spread | trials ok | failed |\n"
-    "|---|---:|---:|---:|---:|---:|---:|---:|\n"
-    "| NC | 2.00 | 5.00 | 2.75 | 1.71 | 2.12 | 4 | 1 |\n"
-    "| DS | 4.00 | n/a | 4.00 | n/a | n/a | 1 | 0 |\n"
-    "| AA | n/a | n/a | n/a | n/a | n/a | 0 | 1 |\n"
-    "| ZZ | n/a | 7.00 | 7.00 | n/a | n/a | 1 | 0 |\n"
+    "| controller | pose 0 | pose 1 | mean | std | pose spread | trials ok | failed "
+    "| diff vs NC [95 % CI] | wins/pairs | spread diff vs NC [95 % CI] |\n"
+    "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+    "| NC | 2.00 | 5.00 | 2.75 | 1.71 | 2.12 | 4 | 1 | +0.00 [+0.00, +0.00] | 0/4 | +0.00 [+0.00, +0.00] |\n"
+    "| DS | 4.00 | n/a | 4.00 | n/a | n/a | 1 | 0 | +3.00 [+3.00, +3.00] | 1/1 | n/a |\n"
+    "| AA | n/a | n/a | n/a | n/a | n/a | 0 | 1 | n/a | 0/0 | n/a |\n"
+    "| ZZ | n/a | 7.00 | 7.00 | n/a | n/a | 1 | 0 | +2.00 [+2.00, +2.00] | 1/1 | n/a |\n"
+    "\n"
+    f"{METHOD_NOTE}\n"
 )
 
 
@@ -136,9 +146,10 @@ def _record(controller, pose, repeat, status, velocity, reason=None, metrics=Non
 
 
 TRIALS_HEADER = ",".join(TRIAL_COLUMNS) + "\n"
-OK_LINE = "NC_p00_r00,flat,12,NC,0,0,120.0,1.5,0.75,2.0,ok,,30.0,4.0,1.0,0.0,0.0,0,0.5,0.25,0.25,3,0.01,-0.02,,,,abc\n"
+NO_CONFOUNDS = "," * 11  # the 11 confound columns (amplitudes, torque limit, contacts), empty here
+OK_LINE = f"NC_p00_r00,flat,12,NC,0,0,120.0,1.5,0.75,2.0,ok,,30.0,4.0,1.0,0.0,0.0,0,0.5,0.25,0.25,3{NO_CONFOUNDS},0.01,-0.02,,,,abc\n"
 # a crashed trial: only its wall time, and a reason with a comma (quoted)
-CRASH_LINE = 'DS_p00_r00,flat,12,DS,0,0,,,,,failed,"exception: ValueError: a, b",1.5,,,,,,,,,,0.01,-0.02,,,,abc\n'
+CRASH_LINE = f'DS_p00_r00,flat,12,DS,0,0,,,,,failed,"exception: ValueError: a, b",1.5,,,,,,,,,{NO_CONFOUNDS},0.01,-0.02,,,,abc\n'
 
 
 def test_trials_csv_text_of_an_ok_and_a_crashed_trial():
@@ -187,7 +198,7 @@ def test_write_tables_from_trial_records(tmp_path):
     (tmp_path / "trials" / "1_no_id").mkdir()
     (tmp_path / "trials" / "1_no_id" / "trial.json").write_text('{"status": "ok"}')  # not a trial record
     out = write_tables(tmp_path, plot=False)
-    assert out["summary"] == summarize(read_trials_csv(tmp_path / "trials.csv"))
+    assert summary_csv_text(out["summary"]) == SUMMARY_CSV  # the summary it tabulated
     assert out["markdown"] == SUMMARY_MD.replace("Fig5", tmp_path.name)
     assert (tmp_path / "summary.md").read_text() == out["markdown"]
     assert (tmp_path / "summary.csv").read_text() == SUMMARY_CSV
@@ -206,7 +217,9 @@ def test_write_tables_keeps_only_the_planned_trials(tmp_path):
     out = write_tables(tmp_path, cfg, plot=False)
     assert out["counts"] == {"in_table": 1, "ok": 1, "failed": 0}
     assert out["markdown"].splitlines()[0] == "### small: velocity of the geometric centre [body lengths / min]"
-    assert out["markdown"].splitlines()[-1] == "| NC | 0.75 | 0.75 | n/a | n/a | 1 | 0 |"
+    assert [line for line in out["markdown"].splitlines() if line.startswith("| NC")] == [
+        "| NC | 0.75 | 0.75 | n/a | n/a | 1 | 0 | +0.00 [+0.00, +0.00] | 0/1 | n/a |"
+    ]
     assert (tmp_path / "trials.csv").read_text() == TRIALS_HEADER + OK_LINE
 
 
@@ -216,9 +229,9 @@ def test_write_tables_from_a_committed_trials_csv(tmp_path):
     assert out["counts"] == {"in_table": 2, "ok": 1, "failed": 1}
     assert out["failed"] == [("DS_p00_r00", "exception: ValueError: a, b")]
     assert (tmp_path / "summary.csv").read_text() == (
-        "controller,pose_0,mean,std,pose_spread,worst_pose,best_pose,n_ok,n_failed\n"
-        "NC,0.75,0.75,nan,nan,0.75,0.75,1,0\n"
-        "DS,nan,nan,nan,nan,nan,nan,0,1\n"
+        f"controller,pose_0,mean,std,pose_spread,worst_pose,best_pose,n_ok,n_failed,{PAIRED_HEADER}\n"
+        "NC,0.75,0.75,nan,nan,0.75,0.75,1,0,NC,1,0.0,0.0,0.0,0,nan,nan,nan\n"
+        "DS,nan,nan,nan,nan,nan,nan,0,1,NC,0,nan,nan,nan,0,nan,nan,nan\n"
     )
 
 
