@@ -96,6 +96,7 @@ def test_torque_limit_fraction_by_hand():
     assert torque_limit_fraction(tau, np.array([0, 1]), 7.0) == 0.5  # rows 0 and 1
     assert torque_limit_fraction(tau, np.array([0]), 6.99) == 0.5  # 6.98 >= 6.98 too
     assert math.isnan(torque_limit_fraction(np.zeros((0, 2)), np.array([0]), 7.0))
+    assert torque_limit_fraction(np.array([[-7.5, 0.0]]), np.array([0]), 7.0) == 1.0  # one row
 
 
 def test_self_contact_statistics_by_hand():
@@ -115,10 +116,10 @@ def test_self_contact_statistics_by_hand():
 def test_contact_statistics_by_hand():
     # samples where ground >= 0: rows 1, 2, 3; 4 links
     ground = np.array([-1, 3, 0, 2, -1], dtype=np.int8)
-    obstacle = np.array([-1, 1, 2, 0, -1], dtype=np.int8)
+    obstacle = np.array([-1, 1, 1, 0, -1], dtype=np.int8)
     g, o, only = contact_statistics(ground, obstacle, 4)
     assert g == pytest.approx((0.75 + 0.0 + 0.5) / 3, rel=REL)
-    assert o == pytest.approx((0.25 + 0.5 + 0.0) / 3, rel=REL)
+    assert o == pytest.approx((0.25 + 0.25 + 0.0) / 3, rel=REL)
     assert only == pytest.approx(1 / 3, rel=REL)  # row 2: on a rock, not on the ground
     assert all(math.isnan(v) for v in contact_statistics(np.full(3, -1), np.full(3, -1), 4))
 
@@ -156,7 +157,7 @@ def test_confound_metrics_of_a_trial_by_hand():
         tau_motor=np.array([[7.0, 0.0], [7.0, 0.0], [0.0, -7.0]]),
         self_contacts=np.array([[4, 0, 0], [0, 0, 0], [0, 0, 0]], dtype=np.int32),
         ground_contacts=np.array([2, -1, 0], dtype=np.int8),
-        obstacle_contacts=np.array([0, -1, 3], dtype=np.int8),
+        obstacle_contacts=np.array([0, -1, 1], dtype=np.int8),
     )
     m = confound_metrics(ts, CFG)
     assert list(m) == list(CONFOUND_METRICS)
@@ -172,7 +173,7 @@ def test_confound_metrics_of_a_trial_by_hand():
     # contact samples: rows 0 and 2; 3 links. Self-contact in row 0 only: 1/2, one onset.
     assert (m["self_contact_frac"], m["self_contact_events"]) == (0.5, 1)
     assert m["ground_contact_frac"] == pytest.approx((2 / 3 + 0.0) / 2, rel=REL)
-    assert m["obstacle_contact_frac"] == pytest.approx((0.0 + 1.0) / 2, rel=REL)
+    assert m["obstacle_contact_frac"] == pytest.approx((0.0 + 1 / 3) / 2, rel=REL)
     assert m["obstacles_only_frac"] == 0.5  # row 2: on obstacles, off the ground
     # and score reports them
     assert {k: score(ts, CFG, 1.0)[k] for k in CONFOUND_METRICS} == pytest.approx(m, rel=REL)
@@ -186,4 +187,8 @@ def test_confound_metrics_of_a_result_without_the_optional_fields():
     # torques alone: the contact metrics stay undefined
     m = confound_metrics(_series(tau_motor=np.zeros((3, 2))), CFG)
     assert (m["lateral_torque_limit_frac"], m["dorsal_torque_limit_frac"]) == (0.0, 0.0)
+    assert all(math.isnan(m[key]) for key in CONFOUND_METRICS[6:])
+    # contact counts without the self-contact bits: still undefined, all of them
+    partial = _series(ground_contacts=np.array([1, 1, 1], dtype=np.int8), obstacle_contacts=np.zeros(3, dtype=np.int8))
+    m = confound_metrics(partial, CFG)
     assert all(math.isnan(m[key]) for key in CONFOUND_METRICS[6:])

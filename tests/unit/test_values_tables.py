@@ -258,3 +258,12 @@ def test_write_tables_draws_fig5(tmp_path):
 def test_write_tables_without_anything_to_tabulate(tmp_path):
     with pytest.raises(HarnessError, match=r"no trial records \(trials/\*/trial.json\) and no trials.csv"):
         write_tables(tmp_path, plot=False)
+
+
+def test_the_reference_is_nc_when_present_else_the_first_in_the_paper_order():
+    assert summarize(ROWS)["reference"] == "NC"
+    rows = [_row("DS", 0, 0, "ok", 2.0), _row("PDC", 0, 0, "ok", 1.0), _row("NDC", 0, 0, "ok", 0.5)]
+    summary = summarize(rows)
+    assert summary["reference"] == "NDC"
+    assert summary["controllers"]["DS"]["paired"].diff_mean == 1.5  # 2 - 0.5
+    assert summarize(rows, "PDC")["controllers"]["DS"]["paired"].diff_mean == 1.0
