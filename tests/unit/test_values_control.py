@@ -472,3 +472,27 @@ def test_sensor_without_noise_or_bias_draws_nothing():
     np.testing.assert_array_equal(sensor.update(np.array([0.5, -0.25])), [-0.5, 0.25])
     assert rng.random() == np.random.default_rng(5).random()
 
+
+
+@pytest.mark.parametrize("option", ["curvature_sense", "threshold_nominal"])
+def test_absition_of_a_held_amplitude_with_the_law_options(option):
+    # the optional law (directional sense by curvature, threshold nominal) integrates the same
+    # absition in NC: K = 0, no torque, A0 + d held for 8 * 0.25 s with offset 0.125 -> (d - 0.125) 2
+    p = dataclasses.replace(plane(stiffness=0.0, window_length=1.0 / 3.0), **{option: True})
+    d = np.array([0.25, -0.25, 0.0])
+    st = state_of(p, amp=0.5 + d)
+    for k in range(8):
+        st, _ = law.step_plane(p, st, 0.25 * k, 0.25, np.zeros(1))
+    np.testing.assert_array_equal(st.amp, 0.5 + d)
+    np.testing.assert_array_equal(st.absition, (d - 0.125) * 2.0)
+
+
+def test_amplitude_clamp_with_the_law_options():
+    # as test_amplitude_clamp_zeroes_the_rate, through the optional law
+    p = plane(mass=1.0, damping=0.0, stiffness=0.0, max_amp=0.62, threshold_nominal=True)
+    new, _ = law.step_plane(p, state_of(p, amp=0.6, amp_rate=0.2), 0.0, 0.1, np.array([3.0]))
+    assert (new.amp[0], new.amp_rate[0]) == (0.62, 0.0)
+    new, _ = law.step_plane(p, state_of(p, amp=-0.6, amp_rate=-1.0), 0.0, 0.1, np.array([0.0]))
+    assert (new.amp[0], new.amp_rate[0]) == (-0.62, 0.0)
+    new, _ = law.step_plane(p, state_of(p, amp=0.5, amp_rate=0.2), 0.0, 0.1, np.array([0.0]))
+    assert (new.amp[0], new.amp_rate[0]) == (pytest.approx(0.52, rel=REL), 0.2)  # inside: rate kept
