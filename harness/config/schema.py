@@ -336,6 +336,14 @@ class RockPileWorld(WorldBase):
     layers: float = Field(1.0, gt=0, description="drop heights spread over this many rock diameters [-]")
     settle_speed_m_s: float = Field(0.01, gt=0, description="at rest when every rock is slower than this [m/s]")
     settle_time_cap_s: float = Field(20.0, gt=0, description="give up settling after this [s]")
+    settle_patch_rocks: int = Field(
+        1600,
+        ge=1,
+        description=(
+            "rocks per settling patch: a pile of more rocks settles in 2 x round(rocks / this) strips, "
+            "in parallel processes, then is checked whole (harness/worlds/patches.py) [-]"
+        ),
+    )
     freeze: bool = Field(True, description="settled rocks become static (mass 0)")
 
     @model_validator(mode="after")

@@ -102,6 +102,26 @@ class LooseRocks:
     bounding_radii: np.ndarray
     """(n,) largest vertex distance from the centre of mass [m]."""
 
+    def subset(self, indices: np.ndarray) -> "LooseRocks":
+        """The rocks at `indices`, in that order."""
+        return LooseRocks(
+            vertices=[self.vertices[i] for i in indices],
+            faces=[self.faces[i] for i in indices],
+            masses=self.masses[indices],
+            inertia=self.inertia[indices],
+            colors=self.colors[indices],
+            bounding_radii=self.bounding_radii[indices],
+        )
+
+
+@dataclass
+class FixedRocks:
+    """Settled rocks loaded static around a patch that settles (see `harness.worlds.patches`)."""
+
+    rocks: LooseRocks
+    positions: np.ndarray
+    orientations: np.ndarray
+
 
 @dataclass
 class SettledPile:
@@ -141,7 +161,7 @@ def generate_rocks(cfg: RockPileWorld, rng: np.random.Generator, workers: Option
     if workers is None:
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     start = time.perf_counter()
-    if workers > 1 and cfg.rocks >= PARALLEL_MIN_ROCKS and _can_fork():
+    if workers > 1 and cfg.rocks >= PARALLEL_MIN_ROCKS and can_fork():
         made = _rocks_in_workers(cfg, rng, workers)
     else:
         workers = 1
@@ -158,7 +178,7 @@ def generate_rocks(cfg: RockPileWorld, rng: np.random.Generator, workers: Option
     )
 
 
-def _can_fork() -> bool:
+def can_fork() -> bool:
     """Rocks are made in forked workers: forking needs no importable main module (a script
     without a `__main__` guard, a notebook) and copies the loaded modules. Not possible in a
     daemonic pool worker, nor where fork does not exist; the rocks are then made here."""
@@ -307,35 +327,119 @@ def settle_pile(
     than the cap, and naming world.rocks when settled rocks overlap by more than
     PENETRATION_TOL_M."""
     start = time.perf_counter()
-    reporter = _Reporter(progress, len(rocks.vertices), start)
+    reporter = Reporter(progress, len(rocks.vertices), start)
+    final = settle_in_client(cfg, rocks, positions, orientations, seed, reporter)
+    return finish_pile(cfg, final, seed, start)
+
+
+@dataclass
+class ClientResult:
+    """Poses of the rocks that settled in one client, and what the final checks need."""
+
+    positions: np.ndarray
+    orientations: np.ndarray
+    steps: int
+    touching: list[tuple[int, int]]
+    """(i, j) rock indices, i < j, of rocks in contact at the end (empty unless `check`)."""
+    touched_fixed: np.ndarray
+    """Indices into the fixed rocks of those a settled rock touches at the end."""
+
+
+def settle_in_client(
+    cfg: RockPileWorld,
+    rocks: LooseRocks,
+    positions: np.ndarray,
+    orientations: np.ndarray,
+    seed: int,
+    reporter: "Reporter",
+    *,
+    freeze_first: bool = True,
+    fixed: Optional[FixedRocks] = None,
+    moving: Optional[np.ndarray] = None,
+    check: bool = True,
+) -> ClientResult:
+    """Settle `rocks` from the given poses in one private DIRECT client: the freezing phase (unless
+    `freeze_first` is False: the rocks start at rest), then the verification.
+
+    fixed: rocks loaded static around them (not returned). moving: (n,) bool, the rocks that
+    settle; the others are loaded static where they are (None = all move). check: raise on
+    contacts deeper than PENETRATION_TOL_M and list the touching pairs; with `moving`, every rock
+    is made dynamic and awake again for one collision pass first, so that contacts between two
+    rocks that never moved are found too (Bullet pairs no two static bodies)."""
     with c_stdout_silenced():
         client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
     try:
-        bodies = _load_pile(client, cfg, rocks, positions, orientations)
-        steps = _freeze_as_at_rest(client, bodies, rocks, cfg, seed, reporter)
-        steps = _step_until_still(client, bodies, rocks, cfg, seed, steps, reporter)
-        _check_penetration(client, cfg, seed)
+        bodies, fixed_bodies = _load_pile(client, cfg, rocks, positions, orientations, fixed)
+        active = np.arange(len(bodies)) if moving is None else np.flatnonzero(moving)
+        if moving is not None:
+            _freeze(client, bodies, np.zeros(len(bodies), dtype=bool), np.flatnonzero(~moving))
+        settling, subset = [bodies[i] for i in active], rocks.subset(active)
+        steps = _freeze_as_at_rest(client, settling, subset, cfg, seed, reporter) if freeze_first else 0
+        steps = _step_until_still(client, settling, subset, cfg, seed, steps, reporter)
+        touching: list[tuple[int, int]] = []
+        if check:
+            if moving is not None:
+                _wake_for_contacts(client, bodies, rocks)
+            _check_penetration(client, cfg, seed)
+            touching = _touching_pairs(client, bodies)
+        touched = _touched_fixed(client, bodies, fixed_bodies)
         final = [client.getBasePositionAndOrientation(b) for b in bodies]
-        touching = _touching_pairs(client, bodies)
     finally:
         client.disconnect()
-    settled_pos = np.array([p for p, _ in final], dtype=np.float64).reshape(-1, 3)
-    settled_orn = np.array([q for _, q in final], dtype=np.float64).reshape(-1, 4)
-    keep = _kept(cfg, settled_pos, touching, seed)
+    return ClientResult(
+        positions=np.array([p for p, _ in final], dtype=np.float64).reshape(-1, 3),
+        orientations=np.array([q for _, q in final], dtype=np.float64).reshape(-1, 4),
+        steps=steps,
+        touching=touching,
+        touched_fixed=touched,
+    )
+
+
+def _wake_for_contacts(client: bullet_client.BulletClient, bodies: list[int], rocks: LooseRocks) -> None:
+    """Every rock dynamic and awake, then one collision pass (no step): the contact points then
+    cover every pair of rocks, also pairs that were both static."""
+    for i, body in enumerate(bodies):
+        client.resetBaseVelocity(body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        client.changeDynamics(
+            body, -1, mass=float(rocks.masses[i]), localInertiaDiagonal=[float(m) for m in rocks.inertia[i]],
+            activationState=pybullet.ACTIVATION_STATE_WAKE_UP,
+        )  # fmt: skip
+    client.performCollisionDetection()
+
+
+def _touched_fixed(client: bullet_client.BulletClient, bodies: list[int], fixed_bodies: list[int]) -> np.ndarray:
+    """Indices into the fixed rocks of those in contact with a settling rock at the end."""
+    if not fixed_bodies:
+        return np.zeros(0, dtype=np.int64)
+    mine, index = set(bodies), {body: i for i, body in enumerate(fixed_bodies)}
+    touched = set()
+    for point in client.getContactPoints():
+        for this, other in ((point[1], point[2]), (point[2], point[1])):
+            if this in mine and other in index:
+                touched.add(index[other])
+    return np.array(sorted(touched), dtype=np.int64)
+
+
+def finish_pile(cfg: RockPileWorld, final: ClientResult, seed: int, start: float, sim_steps: Optional[int] = None) -> SettledPile:
+    """The settled pile from the client that checked it: which rocks stay, and the times (sim_steps:
+    simulated steps in all, when more clients than `final`'s took part)."""
+    keep = _kept(cfg, final.positions, final.touching, seed)
+    steps = final.steps if sim_steps is None else sim_steps
     wall_s = time.perf_counter() - start
     logger.info(
-        "rock pile seed %d: %d rocks settled in %.1f s simulated, %.1f s wall", seed, len(bodies), steps / SETTLE_RATE_HZ, wall_s
-    )
+        "rock pile seed %d: %d rocks settled in %.1f s simulated, %.1f s wall",
+        seed, len(final.positions), steps / SETTLE_RATE_HZ, wall_s,
+    )  # fmt: skip
     return SettledPile(
-        positions=settled_pos,
-        orientations=settled_orn,
+        positions=final.positions,
+        orientations=final.orientations,
         keep=keep,
         settle_sim_s=steps / SETTLE_RATE_HZ,
         settle_wall_s=wall_s,
     )
 
 
-class _Reporter:
+class Reporter:
     """Turns settling state into `SettleProgress` calls (or log lines) at a wall-clock interval.
 
     The estimate of time left extrapolates the rate at which rocks froze over the last reports
@@ -400,12 +504,14 @@ def _load_pile(
     rocks: LooseRocks,
     positions: np.ndarray,
     orientations: np.ndarray,
-) -> list[int]:
+    fixed: Optional[FixedRocks] = None,
+) -> tuple[list[int], list[int]]:
+    """Ground, then `rocks` (dynamic), then the `fixed` rocks (static): (rock bodies, fixed bodies)."""
     client.setGravity(0, 0, GRAVITY_M_S2)
     client.setTimeStep(1.0 / SETTLE_RATE_HZ)
     client.setPhysicsEngineParameter(deterministicOverlappingPairs=1, numSolverIterations=SETTLE_SOLVER_ITERATIONS)
     add_ground(client, cfg.ground_friction, visual_half_size_m=None)
-    return [
+    bodies = [
         add_rock(
             client,
             rocks.vertices[i],
@@ -418,6 +524,14 @@ def _load_pile(
         )
         for i in range(len(rocks.vertices))
     ]
+    fixed_bodies = []
+    if fixed is not None:
+        for i in range(len(fixed.rocks.vertices)):
+            fixed_bodies.append(add_rock(
+                client, fixed.rocks.vertices[i], 0.0, (0.0, 0.0, 0.0), fixed.positions[i], fixed.orientations[i],
+                cfg.friction, static=True,
+            ))  # fmt: skip
+    return bodies, fixed_bodies
 
 
 def _step_limits(cfg: RockPileWorld) -> tuple[int, int, int]:
@@ -434,7 +548,7 @@ def _freeze_as_at_rest(
     rocks: LooseRocks,
     cfg: RockPileWorld,
     seed: int,
-    reporter: _Reporter,
+    reporter: "Reporter",
 ) -> int:
     """Step until every rock is frozen (static, asleep) at rest; returns the steps taken [-].
 
@@ -492,7 +606,7 @@ def _step_until_still(
     cfg: RockPileWorld,
     seed: int,
     steps: int,
-    reporter: _Reporter,
+    reporter: "Reporter",
 ) -> int:
     """Make every rock dynamic again and step until every rock's linear speed has been below
     settle_speed_m_s at every check for SETTLE_HOLD_S, each rock frozen again once it has (so a

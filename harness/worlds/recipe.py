@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-RECIPE_FORMAT_VERSION = 2
+RECIPE_FORMAT_VERSION = 3
 """Bump when the recipe's content or the way it is generated changes: old cache entries then miss."""
 
 _SCALARS = (

@@ -45,6 +45,12 @@ MEDIUM_PILE = {"rocks": 150, "region_m": [2.0, 2.0], "radius_m": [0.06, 0.14], "
 """The rock sizes and layers of worlds/rock_pile.yaml at 37.5 rocks per m^2 (28.6 there)."""
 
 
+PATCHED_PILE = {"rocks": 580, "region_m": [4.5, 4.5], "radius_m": [0.06, 0.14], "layers": 2.0, "settle_time_cap_s": 60.0,
+                "settle_patch_rocks": 145}
+"""The default pile's rocks, density and layers, settled in 4 strips of 1.125 m (the narrowest
+allowed) in two phases of two processes each, then checked whole."""
+
+
 def small_pile(**overrides) -> RockPileWorld:
     return RockPileWorld(**{**SMALL_PILE, **overrides})
 
@@ -60,6 +66,18 @@ def medium_pile() -> tuple[WorldRecipe, list[SettleProgress]]:
     reports: list[SettleProgress] = []
     recipe, _ = world_recipe(RockPileWorld(**MEDIUM_PILE), seed=2, cache_dir=None, progress=reports.append)
     return recipe, reports
+
+
+@pytest.fixture(scope="module")
+def patched_pile() -> tuple[WorldRecipe, list[SettleProgress]]:
+    reports: list[SettleProgress] = []
+    recipe, _ = world_recipe(RockPileWorld(**PATCHED_PILE), seed=2, cache_dir=None, progress=reports.append)
+    return recipe, reports
+
+
+@pytest.fixture(scope="module", params=["one client", "patches"])
+def settled_pile(request, medium_pile, patched_pile) -> tuple[WorldRecipe, list[SettleProgress]]:
+    return medium_pile if request.param == "one client" else patched_pile
 
 
 def _poses(sim, ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -186,8 +204,8 @@ def test_rocks_do_not_interpenetrate(bare_client, pile_recipe):
     assert min(ground_gaps) >= -PENETRATION_TOL_M
 
 
-def test_medium_pile_does_not_interpenetrate(bare_client, medium_pile):
-    recipe = medium_pile[0]
+def test_settled_pile_does_not_interpenetrate(bare_client, settled_pile):
+    recipe = settled_pile[0]
     rocks = _individual_rocks(bare_client, recipe)
     ground = bare_client.createMultiBody(0, bare_client.createCollisionShape(pybullet.GEOM_PLANE))
     reach = np.array([np.max(np.linalg.norm(v, axis=1)) for v in recipe.rock_vertices])
@@ -198,13 +216,29 @@ def test_medium_pile_does_not_interpenetrate(bare_client, medium_pile):
     ]
     pair_gaps = [point[8] for a, b in near for point in bare_client.getClosestPoints(rocks[a], rocks[b], distance=0.01)]
     ground_gaps = [point[8] for a in rocks for point in bare_client.getClosestPoints(a, ground, 0.01)]
-    assert len(pair_gaps) > recipe.n_rocks, "a settled pile has most rocks touching others"
+    # Rock-rock contact points per rock, measured: 1.0+ in the medium pile (37.5 rocks per m^2);
+    # 0.78 in the patched pile at the default density, where one client gives 0.77 (446 and 452
+    # points, 343 touching pairs each, 580 rocks, seed 2).
+    assert len(pair_gaps) > 0.7 * recipe.n_rocks, "a settled pile has most rocks touching others"
     assert min(pair_gaps) >= -PENETRATION_TOL_M
     assert min(ground_gaps) >= -PENETRATION_TOL_M
 
 
-def test_medium_pile_is_at_rest_when_rebuilt_loose(bare_client, medium_pile):
-    recipe = medium_pile[0]
+REST_TOLERANCES = {
+    # (reseat in the first 0.5 s, motion in the next 0.5 s [m], top speed at 1 s [m/s])
+    "one client": (MEDIUM_RESEAT_TOL_M, PENETRATION_TOL_M, MEDIUM_PILE_SPEED_M_S),
+    # Measured, seed 2, in this client: the patched pile 30.7 mm, 12.1 mm, 0.013 m/s; the same 580
+    # rocks settled in one client 39.5 mm, 31.2 mm, 0.13 m/s. At the default density a pile
+    # rebuilt loose with cold contacts reseats more than the denser medium pile does; the patched
+    # pile is the stiller of the two.
+    "patches": (0.04, 0.02, 0.03),
+}
+
+
+@pytest.mark.parametrize("variant", ["one client", "patches"])
+def test_settled_pile_is_at_rest_when_rebuilt_loose(bare_client, medium_pile, patched_pile, variant):
+    recipe = (medium_pile if variant == "one client" else patched_pile)[0]
+    reseat_tol, creep_tol, speed_tol = REST_TOLERANCES[variant]
     ids = [
         add_rock(bare_client, recipe.rock_vertices[i], recipe.rock_masses[i], recipe.rock_inertia[i],
                  recipe.rock_positions[i], recipe.rock_orientations[i], recipe.obstacle_friction, static=False)
@@ -216,13 +250,13 @@ def test_medium_pile_is_at_rest_when_rebuilt_loose(bare_client, medium_pile):
     seated, _ = _poses(bare_client, ids)
     _step(bare_client, 0.5)
     end, _ = _poses(bare_client, ids)
-    # Fresh contacts (no warm start) let a loaded rock reseat by about a centimetre (measured
-    # 11.4 mm at most, seed 2) within 0.5 s; over the next 0.5 s rocks move by millimetres at
-    # most (measured 2.3 mm).
-    assert np.max(np.linalg.norm(seated - start, axis=1)) < MEDIUM_RESEAT_TOL_M
-    assert np.max(np.linalg.norm(end - seated, axis=1)) < PENETRATION_TOL_M
+    # Fresh contacts (no warm start) let a loaded rock reseat by about a centimetre (medium pile:
+    # measured 11.4 mm at most, seed 2) within 0.5 s; over the next 0.5 s rocks move by
+    # millimetres at most (measured 2.3 mm).
+    assert np.max(np.linalg.norm(seated - start, axis=1)) < reseat_tol
+    assert np.max(np.linalg.norm(end - seated, axis=1)) < creep_tol
     speeds = [np.linalg.norm(bare_client.getBaseVelocity(i)[0]) for i in ids]
-    assert max(speeds) < MEDIUM_PILE_SPEED_M_S
+    assert max(speeds) < speed_tol
 
 
 def test_medium_pile_has_two_layers(medium_pile):
@@ -240,6 +274,33 @@ def test_medium_pile_has_two_layers(medium_pile):
     assert stats.top_height_p90_m > 1.4 * stats.top_height_median_m
     assert stats.rocks_per_m2 == pytest.approx(recipe.n_rocks / 4.0)
     assert 0.3 < stats.ground_covered < 0.9
+
+
+def test_patched_pile_is_bitwise_the_same_settled_in_this_process(patched_pile):
+    from harness.worlds.patches import settle_rocks, strips
+    from harness.worlds.pile import drop_poses, generate_rocks
+
+    cfg = RockPileWorld(**PATCHED_PILE)
+    rng = np.random.default_rng(2)
+    rocks = generate_rocks(cfg, rng, workers=1)
+    positions, orientations = drop_poses(cfg, rocks.bounding_radii, rng)
+    assert strips(cfg, positions)[0] == 4
+    alone = settle_rocks(cfg, rocks, positions, orientations, 2, workers=1)
+    recipe = patched_pile[0]
+    kept = np.flatnonzero(alone.keep)
+    assert kept.tolist() == recipe.rock_source_index.tolist()
+    assert alone.positions[kept].tobytes() == recipe.rock_positions.tobytes()
+    assert alone.orientations[kept].tobytes() == recipe.rock_orientations.tobytes()
+
+
+def test_patched_pile_reports_progress_over_the_whole_pile(patched_pile):
+    recipe, reports = patched_pile
+    assert {r.phase for r in reports} == {"freezing", "verifying"}
+    assert all(r.total == 580 and 0 <= r.at_rest <= 580 for r in reports)
+    assert [r.elapsed_s for r in reports] == sorted(r.elapsed_s for r in reports)
+    assert all(0 < r.sim_s <= recipe.settle_sim_s for r in reports)
+    freezing = [r.at_rest for r in reports if r.phase == "freezing"]
+    assert freezing == sorted(freezing) and max(freezing) > 290, "both phases' rocks count"
 
 
 def test_settling_reports_progress(medium_pile):

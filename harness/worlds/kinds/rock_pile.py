@@ -11,7 +11,8 @@ import numpy as np
 from harness.worlds.bodies import add_rock, add_static_rock_tiles
 from harness.worlds.files import write_obj
 from harness.worlds.kind import WorldKind, check_start_inside, register
-from harness.worlds.pile import drop_poses, generate_rocks, settle_pile
+from harness.worlds.patches import settle_rocks
+from harness.worlds.pile import drop_poses, generate_rocks
 from harness.worlds.recipe import WorldRecipe
 
 
@@ -39,7 +40,7 @@ class RockPile(WorldKind):
         rng = np.random.default_rng(seed)
         rocks = generate_rocks(cfg, rng)
         positions, orientations = drop_poses(cfg, rocks.bounding_radii, rng)
-        pile = settle_pile(cfg, rocks, positions, orientations, seed, progress)
+        pile = settle_rocks(cfg, rocks, positions, orientations, seed, progress)
         kept = np.flatnonzero(pile.keep)
         recipe = WorldRecipe(
             kind=self.type,
