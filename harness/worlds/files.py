@@ -25,12 +25,10 @@ def obj_text(vertices: np.ndarray, faces: np.ndarray) -> str:
 
 
 def write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
-    """Write the OBJ of a mesh atomically, skipping the write when the file already holds exactly
-    this text (so concurrent builders of one world never replace a file a client is reading)."""
-    data = obj_text(vertices, faces).encode("ascii")
-    try:
-        if path.read_bytes() == data:
-            return
-    except OSError:
-        pass
-    atomic_write_bytes(path, data)
+    """Write the OBJ of a mesh atomically, unless a file of that name exists: the name carries a
+    hash of the mesh (`rock_obj_path`) and every write is atomic, so an existing file is this
+    mesh's OBJ, and concurrent builders of one world never replace a file a client is reading.
+    (Formatting the text to compare it cost 5.8 s of an 11.8 s build of the 3150-rock pile.)"""
+    if path.exists():
+        return
+    atomic_write_bytes(path, obj_text(vertices, faces).encode("ascii"))
