@@ -385,9 +385,9 @@ class TrialConfig(Strict):
     @model_validator(mode="after")
     def _check(self) -> "TrialConfig":
         ratio = self.physics_rate_hz / self.control_rate_hz
-        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+        if not math.isfinite(ratio) or ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
             raise ValueError(
-                "control_rate_hz: must divide physics_rate_hz "
+                "control_rate_hz: must divide physics_rate_hz into a whole number of physics steps "
                 f"(got {self.physics_rate_hz} / {self.control_rate_hz} = {ratio:g})"
             )
         return self

@@ -1,6 +1,6 @@
 """The world of an experiment, built (or read from the cache) before anything else runs.
 
-A first build can take minutes (a 3150-rock pile settles for 5-8 minutes on 2 cores), so
+A first build can take minutes (the 3150-rock pile takes about 2-3 minutes on 2 cores), so
 `prepare_world` says so before it starts, shows progress while it runs and says what it built
 and where it is cached. Commands and the batch call it first; the trials' `build_scene` then
 reads the world from the cache.

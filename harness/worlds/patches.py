@@ -50,6 +50,7 @@ from harness.worlds.pile import (
     SettledPile,
     SettleProgress,
     can_fork,
+    deliver_progress,
     finish_pile,
     settle_in_client,
     settle_pile,
@@ -273,12 +274,4 @@ class _Board:
 
     def _emit(self, report: SettleProgress, now: float) -> None:
         self.last = now
-        if self.callback is not None:
-            self.callback(report)
-            return
-        eta = "unknown" if report.eta_s is None else f"~{report.eta_s:.0f} s"
-        logger.info(
-            "settling rock pile (%s, %d strips): %d of %d rocks at rest, %.0f s elapsed, %s left",
-            report.phase, self.count, report.at_rest, report.total, report.elapsed_s, eta,
-        )  # fmt: skip
-
+        deliver_progress(self.callback, report, f", {self.count} strips")

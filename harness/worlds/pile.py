@@ -483,19 +483,20 @@ class Reporter:
 
     def _emit(self, report: SettleProgress, now: float) -> None:
         self.last = now
-        if self.callback is not None:
-            self.callback(report)
-            return
-        eta = "unknown" if report.eta_s is None else f"~{report.eta_s:.0f} s"
-        logger.info(
-            "settling rock pile (%s): %d of %d rocks at rest, %.1f s simulated, %.0f s elapsed, %s left",
-            report.phase,
-            report.at_rest,
-            report.total,
-            report.sim_s,
-            report.elapsed_s,
-            eta,
-        )
+        deliver_progress(self.callback, report)
+
+
+def deliver_progress(callback: Optional[ProgressCallback], report: SettleProgress, detail: str = "") -> None:
+    """Pass `report` to `callback`, or log it as one INFO line when there is none (detail: added
+    after the phase, e.g. ", 4 strips")."""
+    if callback is not None:
+        callback(report)
+        return
+    eta = "unknown" if report.eta_s is None else f"~{report.eta_s:.0f} s"
+    logger.info(
+        "settling rock pile (%s%s): %d of %d rocks at rest, %.1f s simulated, %.0f s elapsed, %s left",
+        report.phase, detail, report.at_rest, report.total, report.sim_s, report.elapsed_s, eta,
+    )  # fmt: skip
 
 
 def _load_pile(

@@ -35,6 +35,7 @@ EXPECTED = {
     "no_controllers.yaml": "controllers: list should have at least 1 item",
     "pegs_overlap.yaml": "world.min_spacing_m: must exceed diameter_m",
     "rates_not_divisible.yaml": "trial.control_rate_hz: must divide physics_rate_hz",
+    "rate_too_small.yaml": "trial.control_rate_hz: must divide physics_rate_hz into a whole number of physics steps (got 240.0 / 5e-324 = inf)",
     "section_not_mapping.yaml": "trial: expected a mapping of fields, got 5",
     "self_referencing_anchor.yaml": "controllers.1: refers to itself",
     "self_referencing_nested_anchor.yaml": "world.start_region.center_m.1: refers to itself",

@@ -23,11 +23,10 @@ def rock_obj_path(folder: Path, recipe: WorldRecipe, index: int) -> Path:
     return folder / f"rock_{index:03d}_{sha.hexdigest()[:12]}.obj"
 
 
-FIRST_BUILD_WALL_S_PER_ROCK = 0.11
+FIRST_BUILD_WALL_S_PER_ROCK = 0.045
 """Wall time of a first build (generation and settling) per rock on 2 cores [s], for the note
-before a build only: the default 3150-rock pile took 759 s at a load average of 7-10 (2 cores
-shared with other jobs; 135 s of it making the rocks in 2 processes, 614 s settling); the 0.11
-assumes a machine about twice as free (about 6 minutes)."""
+before a build only: the default 3150-rock pile took 140 s (31 s making the rocks in 2
+processes, 106 s settling in 4 strips, 2 at a time), at a load average of 1.4-2.8 (2 cores)."""
 
 
 @register
