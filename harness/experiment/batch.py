@@ -66,6 +66,18 @@ def _run_one(job: tuple, progress=None) -> dict:
     return execute_trial(cfg, spec, trial_dir, offsets, Path(cache_dir) if cache_dir else None, plots, progress)
 
 
+def _record_head(cfg: ExperimentConfig, spec: TrialSpec) -> dict:
+    """The fields every trial record starts with, finished or failed."""
+    return {
+        "trial_id": spec.trial_id,
+        "controller": spec.controller,
+        "pose": spec.pose,
+        "repeat": spec.repeat,
+        "world": cfg.world.type,
+        "config_hash": config_hash(cfg, spec),
+    }
+
+
 def execute_trial(
     cfg: ExperimentConfig, spec: TrialSpec, trial_dir: Path, offsets: dict, cache_dir: Path | None, plots: bool = True,
     progress=None,
@@ -76,14 +88,9 @@ def execute_trial(
     seeds = trial_seeds(cfg.seed, cfg.world.seed, spec.pose, spec.repeat)
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     record = {
-        "trial_id": spec.trial_id,
-        "controller": spec.controller,
-        "pose": spec.pose,
-        "repeat": spec.repeat,
-        "world": cfg.world.type,
+        **_record_head(cfg, spec),
         "world_seed": seeds.world,
         "seeds": seeds.as_record(),
-        "config_hash": config_hash(cfg, spec),
         "friction_offset_rad": {"lateral": offsets["lateral"], "dorsal": offsets["dorsal"]},
         "friction_offset_source": offsets.get("source"),
         "started": started,
@@ -143,12 +150,7 @@ def record_job_failure(failure: JobFailed) -> dict:
     cfg_data, spec, out_dir, *_ = failure.job
     cfg = ExperimentConfig.model_validate(cfg_data)
     record = {
-        "trial_id": spec.trial_id,
-        "controller": spec.controller,
-        "pose": spec.pose,
-        "repeat": spec.repeat,
-        "world": cfg.world.type,
-        "config_hash": config_hash(cfg, spec),
+        **_record_head(cfg, spec),
         "status": "failed",
         "reason": failure.reason,
         "error": failure.error,
