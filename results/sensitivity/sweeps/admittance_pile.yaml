@@ -1,5 +1,7 @@
 # Sensitivity study, group "lateral admittance", rock pile: today's gains against the public
 # ports' (K 3-4, B 3, M 0.75-1.5); NC against DS, 3 poses x 2 repeats x 60 s.
+# Today's values (the baseline point) are in ../readings_pile/ and, with all four controllers, in
+# ../rocks_pile/: trials are deterministic, so running that point again here would only repeat its records.
 name: admittance_pile
 base: ../../../configs/rock_pile.yaml
 set:
@@ -9,6 +11,6 @@ set:
   controllers: [NC, DS]
   video.enabled: false
 zip:
-  controller.lateral.mass: [0.5, 0.75, 1.5]
-  controller.lateral.damping: [4.0, 3.0, 3.0]
-  controller.lateral.stiffness: [6.0, 3.0, 4.0]
+  controller.lateral.mass: [0.75, 1.5]
+  controller.lateral.damping: [3.0, 3.0]
+  controller.lateral.stiffness: [3.0, 4.0]

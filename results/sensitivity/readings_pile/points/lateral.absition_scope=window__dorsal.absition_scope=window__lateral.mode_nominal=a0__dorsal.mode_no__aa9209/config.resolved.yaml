@@ -22,6 +22,7 @@ world:  # world (world.file names a world YAML)
   layers: 2.0  # drop heights spread over this many rock diameters [-]
   settle_speed_m_s: 0.01  # at rest when every rock is slower than this [m/s]
   settle_time_cap_s: 60.0  # give up settling after this [s]
+  settle_patch_rocks: 1600  # rocks per settling patch: a pile of more rocks settles in 2 x round(rocks / this) strips, in parallel processes, then is checked whole (harness/worlds/patches.py) [-]
   freeze: true  # settled rocks become static (mass 0)
 snake:  # robot
   modules: 16  # number of actuated modules (= joints) [-]
