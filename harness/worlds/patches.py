@@ -29,10 +29,9 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
-import os
 import time
-from dataclasses import replace
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import replace
 from typing import Optional
 
 import numpy as np
@@ -41,8 +40,8 @@ from harness.config.schema import RockPileWorld
 from harness.worlds.pile import (
     DROP_CLEARANCE_M,
     PROGRESS_EVERY_S,
-    SETTLE_RATE_HZ,
     PROGRESS_LOG_EVERY_S,
+    SETTLE_RATE_HZ,
     FixedRocks,
     LooseRocks,
     ProgressCallback,
@@ -54,6 +53,7 @@ from harness.worlds.pile import (
     finish_pile,
     settle_in_client,
     settle_pile,
+    usable_cpus,
 )
 
 logger = logging.getLogger(__name__)
@@ -97,7 +97,7 @@ def settle_rocks(
     if count == 1:
         return settle_pile(cfg, rocks, positions, orientations, seed, progress)
     if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        workers = usable_cpus()
     start = time.perf_counter()
     total = len(rocks.vertices)
     board = _Board(progress, total, count, start)

@@ -159,7 +159,7 @@ def generate_rocks(cfg: RockPileWorld, rng: np.random.Generator, workers: Option
     then their colours. `rng` ends in the same state, and the rocks are bitwise the same, for any
     `workers` (processes making rocks; None = the CPUs this process may use, 1 = this process)."""
     if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        workers = usable_cpus()
     start = time.perf_counter()
     if workers > 1 and cfg.rocks >= PARALLEL_MIN_ROCKS and can_fork():
         made = _rocks_in_workers(cfg, rng, workers)
@@ -176,6 +176,11 @@ def generate_rocks(cfg: RockPileWorld, rng: np.random.Generator, workers: Option
         colors=rock_colors(rng, cfg.rocks),
         bounding_radii=np.array([np.max(np.linalg.norm(v, axis=1)) for v in vertices]),
     )
+
+
+def usable_cpus() -> int:
+    """CPUs this process may run on (its affinity where the OS says, else all)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def can_fork() -> bool:
