@@ -172,7 +172,7 @@ def _init_worker(shared) -> None:
     _SHARED = shared
 
 
-def _settle_strip(strip: int, count: int, args: tuple) -> tuple[int, np.ndarray, np.ndarray, int, np.ndarray]:
+def _settle_strip(strip: int, args: tuple) -> tuple[int, np.ndarray, np.ndarray, int, np.ndarray]:
     """Settle one strip (`pile.settle_in_client`, no final check); reports into `_SHARED`."""
     cfg, rocks, drop, orientations, fixed, seed = args
 
@@ -196,7 +196,7 @@ def _run_phase(jobs: list, workers: int, board: "_Board") -> dict[int, tuple]:
         context = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context,
                                  initializer=_init_worker, initargs=(shared,)) as pool:  # fmt: skip
-            pending: set[Future] = {pool.submit(_settle_strip, s, board.count, args) for s, _, args in jobs}
+            pending: set[Future] = {pool.submit(_settle_strip, s, args) for s, _, args in jobs}
             while pending:
                 finished, pending = wait(pending, timeout=PROGRESS_EVERY_S, return_when=FIRST_COMPLETED)
                 for future in finished:
@@ -212,7 +212,7 @@ def _run_phase(jobs: list, workers: int, board: "_Board") -> dict[int, tuple]:
     global _SHARED
     for s, members, args in jobs:
         _SHARED = _BoardSlot(board, s)
-        _, *result = _settle_strip(s, board.count, args)
+        _, *result = _settle_strip(s, args)
         results[s] = tuple(result)
         pos = result[0]
         board.strip_done(s, len(pos))
