@@ -64,11 +64,15 @@ F_j > 0 when the environment pushes window j's shape toward a larger amplitude.
 Mode codes: 0 = NC, 1 = PDC, 2 = NDC. Filter codes: 0 NC, 1 PDC, 2 NDC, 3 DS.
 
 Cost: a step runs at every control step on a few windows and joints, where a numpy call costs
-more than the arithmetic it does. So the per-window recurrences (steps 4-7, window births and
-deaths) run on Python floats, in the same operations and order as the array form (so the results
-are the same to the bit), and numpy is kept for the (windows, joints) products. The weights and
-the wave of step 8 are what step 1 and 2 need at the next step (same windows, same time): the
-state carries them (`PlaneState.shape_t`), so each step evaluates the window sigmoids once.
+more than the arithmetic it does (and more again inside a trial, where the physics between two
+control steps leaves the caches cold). So the per-window recurrences (steps 4-7, window births
+and deaths) run on Python floats, in the same operations and order as the array form (so the
+results are the same to the bit), and numpy is kept for the (windows, joints) products, the
+sigmoids and the wave. The weights and the wave of step 8 are what step 1 and 2 need at the next
+step (same windows, same time): the state carries them (`PlaneState.shape_t`), so each step
+evaluates the window sigmoids once. With both planes enabled on as many joints and slots (the
+robot's default) `step` runs both planes' numpy work on stacked arrays (`_PlanePair`): the same
+per-element operations and, per plane, the same matrix products, so again the same values.
 """
 
 from __future__ import annotations
@@ -288,20 +292,20 @@ def _advance_windows(
     return next_id, changed
 
 
-def _edge_list(params: PlaneParams, ids: list, t: float) -> tuple[list, list]:
-    """(left, right) edges [s-units] of every slot at time t; None for empty slots."""
+def _edge_list(params: PlaneParams, ids: list, t: float, empty: float | None = None) -> tuple[list, list]:
+    """(left, right) edges [s-units] of every slot at time t; `empty` for empty slots."""
     length = params.window_length
     if params.travel:
         vt, c = params.speed * t, params.c
-        left = [vt + (c - float(i)) * length if i >= 0 else None for i in ids]
-        right = [x + length if x is not None else None for x in left]
+        left = [vt + (c - float(i)) * length if i >= 0 else empty for i in ids]
+        right = [x + length if i >= 0 else empty for x, i in zip(left, ids)]
         return left, right
     c = params.c
     left, right = [], []
     for i in ids:
         if i < 0:
-            left.append(None)
-            right.append(None)
+            left.append(empty)
+            right.append(empty)
             continue
         lo = (c - i) * length
         hi = lo + length
@@ -397,21 +401,33 @@ class _Update:
     region_mode: list | None = None  # (R,) region scope only
 
 
-def _update(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_ext: np.ndarray) -> _Update:
-    """Steps 1-7 of the module docstring for one enabled plane at time t."""
+def _begin(params: PlaneParams, state: PlaneState, t: float) -> _Update:
+    """Step 1's window births and deaths at time t, on the state as Python lists."""
     ids = state.window_id.tolist()
     amp = state.amp.tolist()
     rate = state.amp_rate.tolist()
     absition = state.absition.tolist()
     mode = state.mode.tolist()
     next_id, changed = _advance_windows(params, ids, amp, rate, absition, mode, state.next_id, t)
-    if not changed and state.shape_t == t and state.shape_params is params:
+    return _Update(ids, amp, rate, absition, mode, next_id, changed)
+
+
+def _update(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_ext: np.ndarray) -> _Update:
+    """Steps 1-7 of the module docstring for one enabled plane at time t."""
+    up = _begin(params, state, t)
+    if not up.ids_changed and state.shape_t == t and state.shape_params is params:
         w, wave = state.weights, state.wave
     else:
-        w, wave = _weights(params, ids, t), _wave(params, t)
+        w, wave = _weights(params, up.ids, t), _wave(params, t)
     force = ((w * wave[None, :]) @ tau_ext).tolist()  # F = J tau_ext, (slots,) [N m]
+    return _recur(params, state, t, dt, up, force)
+
+
+def _recur(params: PlaneParams, state: PlaneState, t: float, dt: float, up: _Update, force: list) -> _Update:
+    """Steps 4-7 of the module docstring on the lists of `up` (in place), with F (slots,) [N m]."""
+    ids, amp, rate, absition, mode = up.ids, up.amp, up.rate, up.absition, up.mode
     if params.any_option:
-        return _integrate_with_options(params, state, t, dt, ids, amp, rate, absition, mode, force, next_id, changed)
+        return _integrate_with_options(params, state, t, dt, ids, amp, rate, absition, mode, force, up.next_id, up.ids_changed)
     m, b, k = params.mass, params.damping, params.stiffness
     a0, max_amp, offset = params.a0, params.max_amp, params.friction_offset
     den = m + dt * b + dt * dt * k
@@ -434,7 +450,7 @@ def _update(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_ext
             a, r = -max_amp, 0.0
         amp[j], rate[j], mode[j] = a, r, md
         absition[j] = absition[j] + (a - a0 - offset) * dt  # absition, eq. 7 [rad s]
-    return _Update(ids, amp, rate, absition, mode, next_id, changed)
+    return up
 
 
 def _integrate_with_options(
@@ -496,15 +512,26 @@ def _finish(
     params: PlaneParams, state: PlaneState, up: _Update, t_next: float, w: np.ndarray, wave: np.ndarray
 ) -> tuple[PlaneState, np.ndarray]:
     """The new plane state (with its weights and wave at t_next) and its set-points at t_next."""
+    amp, amp_rate, absition = np.array((up.amp, up.rate, up.absition))
+    new = _new_state(params, state, up, amp, amp_rate, absition, t_next, w, wave)
+    return new, _shape(params, amp, w, wave)
+
+
+def _new_state(
+    params: PlaneParams, state: PlaneState, up: _Update,
+    amp: np.ndarray, amp_rate: np.ndarray, absition: np.ndarray,
+    t_next: float = math.nan, w: np.ndarray | None = None, wave: np.ndarray | None = None,
+) -> PlaneState:  # fmt: skip
+    """The plane's state after `up`, with the arrays of its amplitudes, rates and absitions, and
+    (when given) its weights and wave at t_next kept for the next step."""
     # Arrays the update left as they were are shared with the old state (the law never writes
     # into a state's arrays).
     window_id = state.window_id if not up.ids_changed else np.array(up.ids, dtype=np.int64)
     mode = state.mode if up.mode == state.mode.tolist() else np.array(up.mode, dtype=np.int8)
-    amp, amp_rate, absition = np.array((up.amp, up.rate, up.absition))
     region_absition = region_mode = None
     if up.region_absition is not None:
         region_absition, region_mode = np.array(up.region_absition), np.array(up.region_mode, dtype=np.int8)
-    new = PlaneState(
+    return PlaneState(
         window_id=window_id,
         amp=amp,
         amp_rate=amp_rate,
@@ -516,9 +543,8 @@ def _finish(
         shape_t=t_next,
         weights=w,
         wave=wave,
-        shape_params=params,
+        shape_params=params if w is not None else None,
     )
-    return new, _shape(params, amp, w, wave)
 
 
 def step_plane(params: PlaneParams, state: PlaneState, t: float, dt: float, tau_ext: np.ndarray) -> tuple[PlaneState, np.ndarray]:
@@ -545,10 +571,12 @@ class ControllerParams:
 
     @cached_property
     def pair(self) -> "_PlanePair | None":
-        """Joint evaluation of both planes' shapes, when both are enabled with as many joints."""
-        if not (self.lateral.enabled and self.dorsal.enabled) or len(self.lateral.s) != len(self.dorsal.s):
+        """Both planes' numpy work in one pass, when both are enabled with as many joints and
+        window slots (the robot's default); else None and `step` runs `step_plane` per plane."""
+        lat, dor = self.lateral, self.dorsal
+        if not (lat.enabled and dor.enabled) or len(lat.s) != len(dor.s) or lat.slots != dor.slots:
             return None
-        return _PlanePair.of(self.lateral, self.dorsal)
+        return _PlanePair.of(self)
 
 
 @dataclass
@@ -557,6 +585,10 @@ class ControllerState:
     lateral: PlaneState
     dorsal: PlaneState
     theta: np.ndarray = field(default_factory=lambda: np.zeros(0))  # last set-points (n_joints,) [rad]
+    pair_shapes: "tuple[np.ndarray, np.ndarray] | None" = field(default=None, repr=False, compare=False)
+    """Derived, not state: both planes' weights (2, slots, J) and waves (2, J) at time t under
+    `pair_params` (`step` with `ControllerParams.pair` keeps them for the next step)."""
+    pair_params: "_PlanePair | None" = field(default=None, repr=False, compare=False)
 
 
 def init_controller(params: ControllerParams) -> ControllerState:
@@ -576,71 +608,118 @@ def step(params: ControllerParams, state: ControllerState, tau_ext: np.ndarray) 
     """One control step at time state.t with measured tau_ext (n_joints,) [N m].
 
     Returns the state at t + dt and the joint set-points (n_joints,) [rad] for t + dt. The two
-    planes see only their own joints' torques and share no state (the weights and waves of both
-    planes are evaluated in one numpy pass, row by row, which couples no values).
+    planes see only their own joints' torques and share no state (with `ControllerParams.pair`
+    their numpy work runs on stacked arrays, plane by plane, which couples no values).
     """
-    t, dt = state.t, params.dt
-    t_next = t + dt
     pair = params.pair
-    if pair is None:
-        lat, theta_lat = step_plane(params.lateral, state.lateral, t, dt, tau_ext[params.lateral_joints])
-        dor, theta_dor = step_plane(params.dorsal, state.dorsal, t, dt, tau_ext[params.dorsal_joints])
-    else:
-        up_lat = _update(params.lateral, state.lateral, t, dt, tau_ext[params.lateral_joints])
-        up_dor = _update(params.dorsal, state.dorsal, t, dt, tau_ext[params.dorsal_joints])
-        (w_lat, w_dor), (wave_lat, wave_dor) = pair.shapes(up_lat.ids, up_dor.ids, t_next)
-        lat, theta_lat = _finish(params.lateral, state.lateral, up_lat, t_next, w_lat, wave_lat)
-        dor, theta_dor = _finish(params.dorsal, state.dorsal, up_dor, t_next, w_dor, wave_dor)
+    if pair is not None:
+        return pair.step(state, tau_ext)
+    t, dt = state.t, params.dt
+    lat, theta_lat = step_plane(params.lateral, state.lateral, t, dt, tau_ext[params.lateral_joints])
+    dor, theta_dor = step_plane(params.dorsal, state.dorsal, t, dt, tau_ext[params.dorsal_joints])
     theta = np.empty(params.n_joints)
     theta[params.lateral_joints] = theta_lat
     theta[params.dorsal_joints] = theta_dor
-    return ControllerState(t=t_next, lateral=lat, dorsal=dor, theta=theta), theta
+    return ControllerState(t=t + dt, lateral=lat, dorsal=dor, theta=theta), theta
 
 
 @dataclass(frozen=True)
 class _PlanePair:
-    """Both planes' window weights and waves in one numpy pass: the same per-element operations
-    as `_weights` and `_wave` on each plane (so the same values), on stacked rows.
+    """`step` for both planes at once: `step_plane`'s per-element operations and its per-plane
+    matrix products (as one stacked product each, which numpy evaluates slice by slice) on
+    arrays stacked over the planes (lateral first), so the same values to the bit
+    (tests/unit/test_values_control.py) in about half the numpy calls (at every control step
+    a numpy call costs more than the arithmetic it does on these few elements).
 
-    Sigmoid rows: (lateral left edges, dorsal left edges, lateral right edges, dorsal right
-    edges), each row with its plane's s and slope."""
+    Shapes: sigmoid arrays (2 edges (left, right), 2 planes, slots, J); weights (2, slots, J);
+    waves (2, 1, J)."""
 
-    lateral: PlaneParams
-    dorsal: PlaneParams
-    s_rows: np.ndarray  # (2 (n_lat + n_dor), J) s of each sigmoid row [-]
-    slope_rows: np.ndarray  # (2 (n_lat + n_dor), 1) [1/s-unit]
-    eta_s: np.ndarray  # (2, J) [rad]
-    omega: np.ndarray  # (2, 1) [rad/s]
-    phase: np.ndarray  # (2, 1) [rad]
+    params: ControllerParams
+    s: np.ndarray  # (2, 2, slots, J) s of each sigmoid [-]
+    negative_slope: np.ndarray  # (1, 2, 1, 1) -m [1/s-unit]
+    eta_s: np.ndarray  # (2, 1, J) [rad]
+    omega: np.ndarray  # (2, 1, 1) [rad/s]
+    phase: np.ndarray  # (2, 1, 1) [rad]
+    offset: np.ndarray  # (2, 1, 1) kappa [rad]
+    limit: np.ndarray  # (2, 1, 1) joint limit [rad]
+    negative_limit: np.ndarray  # (2, 1, 1) [rad]
+    joints: np.ndarray  # (2, 1, J) the planes' joint indices
+    torque_joints: np.ndarray  # (2, J, 1) the same, as columns
+    edge_shape: tuple[int, int, int, int]  # (2, 2, slots, 1)
 
     @classmethod
-    def of(cls, lateral: PlaneParams, dorsal: PlaneParams) -> "_PlanePair":
-        n_lat, n_dor = lateral.slots, dorsal.slots
-        planes = [lateral] * n_lat + [dorsal] * n_dor
-        planes = planes + planes
+    def of(cls, params: ControllerParams) -> "_PlanePair":
+        lateral, dorsal = params.lateral, params.dorsal
+        slots = lateral.slots
+
+        def per_plane(lat: float, dor: float) -> np.ndarray:
+            return np.array([lat, dor], dtype=float).reshape(2, 1, 1)
+
+        joints = np.array([params.lateral_joints, params.dorsal_joints])
         return cls(
-            lateral=lateral,
-            dorsal=dorsal,
-            s_rows=np.array([p.s for p in planes], dtype=float),
-            slope_rows=np.array([[p.slope] for p in planes], dtype=float),
-            eta_s=np.array([lateral.eta_s, dorsal.eta_s]),
-            omega=np.array([[lateral.omega], [dorsal.omega]]),
-            phase=np.array([[lateral.phase], [dorsal.phase]]),
+            params=params,
+            s=np.broadcast_to(np.array([lateral.s, dorsal.s], dtype=float)[None, :, None, :], (2, 2, slots, len(lateral.s))).copy(),
+            negative_slope=per_plane(-lateral.slope, -dorsal.slope).reshape(1, 2, 1, 1),
+            eta_s=np.array([lateral.eta_s, dorsal.eta_s])[:, None, :],
+            omega=per_plane(lateral.omega, dorsal.omega),
+            phase=per_plane(lateral.phase, dorsal.phase),
+            offset=per_plane(lateral.offset, dorsal.offset),
+            limit=per_plane(lateral.joint_limit, dorsal.joint_limit),
+            negative_limit=per_plane(-lateral.joint_limit, -dorsal.joint_limit),
+            joints=joints[:, None, :],
+            torque_joints=joints[:, :, None],
+            edge_shape=(2, 2, slots, 1),
         )
 
-    def shapes(self, ids_lat: list, ids_dor: list, t: float) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-        """((w_lat (slots_lat, J), w_dor (slots_dor, J)), (wave_lat (J,), wave_dor (J,))) at t."""
-        left_lat, right_lat = _edge_list(self.lateral, ids_lat, t)
-        left_dor, right_dor = _edge_list(self.dorsal, ids_dor, t)
-        edges = left_lat + left_dor + right_lat + right_dor
-        empty = [k for k, x in enumerate(edges) if x is None]
-        if empty:
-            edges = [0.0 if x is None else x for x in edges]
-        sig = win.sigmoid(self.slope_rows * (self.s_rows - np.array(edges)[:, None]))
-        if empty:
-            sig[empty] = 0.0  # empty slot: both edges' rows zero, so its weights are zero
-        n_lat, n = len(ids_lat), len(ids_lat) + len(ids_dor)
-        w_lat = sig[:n_lat] - sig[n : n + n_lat]
-        w_dor = sig[n_lat:n] - sig[n + n_lat :]
-        wave = np.sin(self.eta_s - self.omega * t + self.phase)
-        return (w_lat, w_dor), (wave[0], wave[1])
+    def shapes(self, ids_lat: list, ids_dor: list, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(weights (2, slots, J), waves (2, 1, J)) of both planes at t: `_weights` and `_wave`."""
+        left_lat, right_lat = _edge_list(self.params.lateral, ids_lat, t, 0.0)
+        left_dor, right_dor = _edge_list(self.params.dorsal, ids_dor, t, 0.0)
+        # an empty slot's edges are placeholders (0.0): its weights are set to zero below
+        edges = np.array(left_lat + left_dor + right_lat + right_dor).reshape(self.edge_shape)
+        # win.sigmoid(m (s - edge)) with m > 0 in fewer operations, the same values:
+        # -|m (s - edge)| is -m |s - edge| (rounding is symmetric in sign), and its
+        # where(x >= 0, 1, e) / (1 + e) is max(e, H(s - edge)) / (1 + e) (0 <= e <= 1; H the step
+        # function, 1 at 0)
+        gap = self.s - edges
+        e = np.exp(self.negative_slope * np.abs(gap))
+        sig = np.maximum(e, np.heaviside(gap, 1.0))
+        sig /= e.__iadd__(1.0)
+        w = sig[0] - sig[1]  # left edge's sigmoid - right edge's
+        for p, ids in enumerate((ids_lat, ids_dor)):
+            for k, i in enumerate(ids):
+                if i < 0:
+                    w[p, k] = 0.0  # an empty slot weighs nothing
+        return w, np.sin(self.eta_s - self.omega * t + self.phase)
+
+    def step(self, state: ControllerState, tau_ext: np.ndarray) -> tuple[ControllerState, np.ndarray]:
+        params = self.params
+        lateral, dorsal = params.lateral, params.dorsal
+        t, dt = state.t, params.dt
+        t_next = t + dt
+        up_lat = _begin(lateral, state.lateral, t)
+        up_dor = _begin(dorsal, state.dorsal, t)
+        kept = state.pair_shapes
+        if kept is None or up_lat.ids_changed or up_dor.ids_changed or state.pair_params is not self:
+            kept = self.shapes(up_lat.ids, up_dor.ids, t)
+        w, wave = kept
+        # F = J tau_ext per plane [N m]
+        force_lat, force_dor = ((w * wave) @ tau_ext[self.torque_joints]).reshape(2, -1).tolist()
+        up_lat = _recur(lateral, state.lateral, t, dt, up_lat, force_lat)
+        up_dor = _recur(dorsal, state.dorsal, t, dt, up_dor, force_dor)
+        w, wave = self.shapes(up_lat.ids, up_dor.ids, t_next)
+        values = np.array((up_lat.amp, up_dor.amp, up_lat.rate, up_dor.rate, up_lat.absition, up_dor.absition))
+        planes = np.add(self.offset, (values[:2, None] @ w) * wave)  # `_shape`, both planes (2, 1, J)
+        np.maximum(planes, self.negative_limit, out=planes)
+        np.minimum(planes, self.limit, out=planes)
+        theta = np.empty(params.n_joints)
+        theta[self.joints] = planes
+        new = ControllerState(
+            t=t_next,
+            lateral=_new_state(lateral, state.lateral, up_lat, values[0], values[2], values[4]),
+            dorsal=_new_state(dorsal, state.dorsal, up_dor, values[1], values[3], values[5]),
+            theta=theta,
+            pair_shapes=(w, wave),
+            pair_params=self,
+        )
+        return new, theta

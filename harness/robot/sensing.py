@@ -15,11 +15,16 @@ it also averages the constraint solver's step-to-step jitter).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from harness.config.schema import SensorConfig
+
+
+NOISE_BLOCK = 64
+"""Readings of noise drawn per generator call: the generator gives the same numbers in blocks as
+one reading at a time (row by row), at a fraction of the calls."""
 
 
 @dataclass
@@ -30,6 +35,8 @@ class TorqueSensor:
     rng: np.random.Generator
     estimate: np.ndarray  # (joints,) current tau_ext [N m]
     primed: bool = False
+    _noise: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)  # drawn, not yet used
+    _next: int = 0  # next row of _noise
 
     @classmethod
     def create(cls, cfg: SensorConfig, n_joints: int, dt: float, rng: np.random.Generator) -> "TorqueSensor":
@@ -43,12 +50,14 @@ class TorqueSensor:
 
         The returned array is the sensor's estimate, updated in place by the next reading."""
         if self.noise_std > 0:
-            raw = self.rng.normal(0.0, self.noise_std, np.shape(tau_motor))
-            np.add(tau_motor, raw, out=raw)  # the reading: tau_motor + noise
-            np.negative(raw, out=raw)
+            if self._next == len(self._noise):
+                self._noise = self.rng.normal(0.0, self.noise_std, (NOISE_BLOCK, len(self.bias)))
+                self._next = 0
+            noise = self._noise[self._next]
+            self._next += 1
+            raw = np.subtract(self.bias, np.add(tau_motor, noise))  # -reading + bias
         else:
-            raw = np.negative(tau_motor)
-        raw += self.bias  # raw = -reading + bias
+            raw = np.subtract(self.bias, tau_motor)
         if not self.primed:
             self.estimate = raw
             self.primed = True

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from harness.core.bullet import pybullet
@@ -171,6 +172,11 @@ class Snake:
         """Link centres (N+1, 3) [m] and link centre-of-mass speeds (N+1,) [m/s], one query.
 
         The same values as `link_centres_world` and the norms of the links' velocities."""
+        centres, speeds = self._link_centres_and_speeds()
+        return np.array(centres).reshape(-1, 3), np.array(speeds)
+
+    def _link_centres_and_speeds(self) -> tuple[list, list]:
+        """(x0, y0, z0, x1, ...) link centres [m] and link speeds [m/s] as Python floats."""
         api, body = self._api, self.body_id
         pos, _ = api["base_pose"](body)
         (vx, vy, vz), _ = api["base_velocity"](body)
@@ -179,24 +185,47 @@ class Snake:
         speeds = [math.sqrt(vx * vx + vy * vy + vz * vz)]
         sqrt = math.sqrt
         for ox, state in zip(api["offsets_x"], states):
-            centres += _centre(state[4], state[5], ox)
+            # position + rotate(quaternion, (ox, 0, 0)): `_rotate`'s operations with the zero
+            # components of the offset dropped (each dropped term is an exact +-0), so the same values
+            px, py, pz = state[4]
+            a0, a1, a2, w = state[5]
+            t1 = 2.0 * (a2 * ox)
+            t2 = 2.0 * (0.0 - a1 * ox)
+            centres += (px + (ox + (a1 * t2 - a2 * t1)), py + (w * t1 - a0 * t2), pz + (w * t2 + a0 * t1))
             vx, vy, vz = state[6]
             speeds.append(sqrt(vx * vx + vy * vy + vz * vz))
-        return np.array(centres).reshape(-1, 3), np.array(speeds)
+        return centres, speeds
+
+    def motion(self) -> "Motion":
+        """What the trial needs of the links at every control step, from one query on Python
+        floats: `kinematics` reduced to the centroid (its centres' mean), the fastest link,
+        the link centre farthest from the world's z axis and the lowest one."""
+        centres, speeds = self._link_centres_and_speeds()
+        xs, ys, zs = centres[0::3], centres[1::3], centres[2::3]
+        n = len(xs)
+        # np.mean(axis=0) on (n, 3) adds the rows in order, then divides by n: the same values
+        sx, sy, sz = xs[0], ys[0], zs[0]
+        for k in range(1, n):
+            sx += xs[k]
+            sy += ys[k]
+            sz += zs[k]
+        farthest = max(x * x + y * y for x, y in zip(xs, ys))
+        return Motion((sx / n, sy / n, sz / n), max(speeds), math.sqrt(farthest), min(zs), math.fsum(speeds))
 
 
-def _centre(position: tuple, quaternion: tuple, ox: float) -> tuple[float, float, float]:
-    """position + rotate(quaternion, (ox, 0, 0)): `_rotate`'s operations with the zero
-    components of the offset dropped (each dropped term is an exact +-0), so the same values."""
-    a0, a1, a2, w = quaternion
-    t1 = 2.0 * (a2 * ox)
-    t2 = 2.0 * (0.0 - a1 * ox)
-    px, py, pz = position
-    return (
-        px + (ox + (a1 * t2 - a2 * t1)),
-        py + (w * t1 - a0 * t2),
-        pz + (w * t2 + a0 * t1),
-    )
+class Motion(NamedTuple):
+    """`Snake.motion`: the links' state at one control step, reduced (Python floats)."""
+
+    centroid: tuple[float, float, float]
+    """Mean of the link centres [m]."""
+    top_speed: float
+    """Fastest link centre-of-mass speed [m/s]."""
+    farthest_xy: float
+    """Largest planar distance of a link centre from the world's origin [m]."""
+    lowest_z: float
+    """Lowest link centre [m]."""
+    speed_sum: float
+    """Sum of the link speeds [m/s]: not finite when some speed is not (`max` skips a NaN)."""
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

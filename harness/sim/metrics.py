@@ -55,33 +55,52 @@ METRIC_NAMES = TRIAL_METRICS + tuple(name for plane in PLANES for name in mode_m
 def check_stability(
     q: np.ndarray, qd: np.ndarray, centres: np.ndarray, speeds: np.ndarray, cfg: ExperimentConfig, fast_for_s: float = 0.0
 ) -> str | None:
-    """Reason the state is unstable, or None. Reused by tests and the trial loop.
+    """Reason the state is unstable, or None: `stability_problem` of the robot's arrays (joint
+    angles and speeds (J,), link centres (N+1, 3), link speeds (N+1,))."""
+    # One reduction per array: a NaN anywhere propagates into the maxima and the sums, which
+    # are then not finite.
+    xy = centres[:, :2]
+    return stability_problem(
+        float(np.abs(q).max()),
+        float(np.abs(qd).max()),
+        float(centres.sum()) + float(speeds.sum()),
+        float(speeds.max()),
+        math.sqrt(float((xy * xy).sum(axis=1).max())),
+        float(centres[:, 2].min()),
+        cfg,
+        fast_for_s,
+    )
+
+
+def stability_problem(
+    q_max: float, qd_max: float, total: float, top_speed: float, farthest_xy: float, lowest_z: float,
+    cfg: ExperimentConfig, fast_for_s: float = 0.0,
+) -> str | None:  # fmt: skip
+    """Reason the robot's state is unstable, or None; the trial loop's check at every step.
+
+    q_max, qd_max: largest |joint angle| [rad] and |joint speed| [rad/s]; total: any sum of the
+    state's numbers (not finite when one of them is NaN or infinite); top_speed: fastest link
+    [m/s]; farthest_xy: largest planar distance of a link centre from the origin [m]; lowest_z:
+    lowest link centre [m].
 
     `fast_for_s`: how long the fastest link has been above max_link_speed_m_s without a break.
     Single-step contact impulses between capsules and rock meshes reach ~5 m/s for one control
     step without moving the robot (its centroid moves < 1 mm then); a link launched away stays
     fast, so the test is speed over the limit for launch_window_s, or 4x the limit at once.
     """
-    # One reduction per array (this runs at every control step): a NaN anywhere propagates into
-    # the maxima and the sum, which are then not finite.
-    qmax = float(np.abs(q).max())
-    fastest = float(np.abs(qd).max())
-    if not (math.isfinite(qmax) and math.isfinite(fastest) and math.isfinite(float(centres.sum()))):
+    if not (math.isfinite(q_max) and math.isfinite(qd_max) and math.isfinite(total)):
         return "NaN in the robot's state"
-    beyond = qmax - cfg.snake.joint_limit_rad
+    beyond = q_max - cfg.snake.joint_limit_rad
     if beyond > JOINT_LIMIT_TOLERANCE_RAD:
         return f"joint through its limit by {beyond:.2f} rad (> {JOINT_LIMIT_TOLERANCE_RAD} rad)"
-    if fastest >= JOINT_SPEED_FAILURE:
-        return f"joint speed at PyBullet's clamp ({fastest:.1f} rad/s)"
-    top = float(speeds.max())
+    if qd_max >= JOINT_SPEED_FAILURE:
+        return f"joint speed at PyBullet's clamp ({qd_max:.1f} rad/s)"
     limit = cfg.trial.max_link_speed_m_s
-    if top > LAUNCH_HARD_FACTOR * limit:
-        return f"link launched at {top:.2f} m/s (> {LAUNCH_HARD_FACTOR:g} x trial.max_link_speed_m_s = {limit})"
-    if top > limit and fast_for_s >= cfg.trial.launch_window_s - 1e-9:
+    if top_speed > LAUNCH_HARD_FACTOR * limit:
+        return f"link launched at {top_speed:.2f} m/s (> {LAUNCH_HARD_FACTOR:g} x trial.max_link_speed_m_s = {limit})"
+    if top_speed > limit and fast_for_s >= cfg.trial.launch_window_s - 1e-9:
         return f"link launched: above trial.max_link_speed_m_s = {limit} m/s for {fast_for_s:.2f} s"
-    xy = centres[:, :2]
-    farthest = math.sqrt(float((xy * xy).sum(axis=1).max()))
-    if farthest > cfg.world.extent_m or float(centres[:, 2].min()) < -1.0:
+    if farthest_xy > cfg.world.extent_m or lowest_z < -1.0:
         return f"robot out of the world (beyond world.extent_m = {cfg.world.extent_m} m)"
     return None
 

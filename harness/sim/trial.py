@@ -18,6 +18,7 @@ a `TrialObserver` by the caller, in the spirit of Gymnasium's `RecordVideo` wrap
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +33,7 @@ from harness.core.names import EMPTY_SLOT
 from harness.core.seeds import TrialSeeds
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
-from harness.sim.metrics import check_stability, read_contacts, score
+from harness.sim.metrics import read_contacts, score, stability_problem
 from harness.sim.scene import Scene, build_scene, lay_snake, start_pose
 from harness.sim.timeseries import TrialSeries
 from harness.worlds.kind import kind_of
@@ -157,58 +158,68 @@ def _control_loop(
     state = law.init_controller(params)
     steps = int(round(duration / dt))
     ts = TrialSeries.allocate(steps + 1, snake.n_joints, params.lateral.slots, params.dorsal.slots)
-    planes = ((ts.lateral, "lateral"), (ts.dorsal, "dorsal"))
     moving = kind_of(cfg.world).moving_obstacles(cfg.world)
-    substeps, speed_limit = cfg.trial.substeps, cfg.trial.max_link_speed_m_s
+    substeps, speed_limit = range(cfg.trial.substeps), cfg.trial.max_link_speed_m_s
     limit = cfg.trial.wall_time_limit_s
     progress_every = max(1, int(round(1.0 / dt)))
     status, reason = "ok", None
-    contact_points = client.getContactPoints  # bound once (a BulletClient lookup builds a partial)
+    # bound once: a BulletClient attribute lookup builds a partial, a dataclass field is a lookup
+    contact_points, step_simulation = client.getContactPoints, client.stepSimulation
     robot, ground = snake.body_id, scene.world.ground_id
+    joint_state, motion, command, update = snake.joint_state, snake.motion, snake.command, sensor.update
+    log_t, log_centroid, log_q, log_tau_ext = ts.t, ts.centroid, ts.q, ts.tau_ext
+    log_tau_motor, log_setpoint, log_speed = ts.tau_motor, ts.setpoint, ts.max_link_speed
+    lat, dor = ts.lateral, ts.dorsal
+    clock = time.perf_counter
     start_centroid = None
     fast_steps = 0
     k = 0
     for k in range(steps + 1):
         t = k * dt
-        q, qd, tau_motor = snake.joint_state()
-        centres, speeds = snake.kinematics()
-        centroid = centres.mean(axis=0)
-        tau_ext = sensor.update(tau_motor)
+        q, qd, tau_motor = joint_state()
+        m = motion()
+        tau_ext = update(tau_motor)
+        centroid = m.centroid
         if start_centroid is None:
-            start_centroid = centroid.copy()
-        ts.t[k] = t
-        ts.centroid[k] = centroid
-        ts.q[k] = q
-        ts.tau_ext[k] = tau_ext
-        ts.tau_motor[k] = tau_motor
-        ts.setpoint[k] = sent
+            start_centroid = centroid
+        log_t[k] = t
+        log_centroid[k] = centroid
+        log_q[k] = q
+        log_tau_ext[k] = tau_ext
+        log_tau_motor[k] = tau_motor
+        log_setpoint[k] = sent
         if k % CONTACT_SAMPLE_EVERY == 0:
             n_ground, n_obstacle, pairs = read_contacts(contact_points(bodyA=robot), robot, ground)
             ts.ground_contacts[k] = n_ground
             ts.obstacle_contacts[k] = n_obstacle
             for link, bits in pairs.items():
                 ts.self_contacts[k, link] = bits
-        top_speed = speeds.max()
-        ts.max_link_speed[k] = top_speed
-        for series, name in planes:
-            ps = getattr(state, name)
-            series.amp[k] = ps.amp
-            series.amp_rate[k] = ps.amp_rate
-            series.absition[k] = ps.absition
-            series.mode[k] = ps.mode  # empty slots are marked -1 after the loop
-            series.window_id[k] = ps.window_id
+        top_speed = m.top_speed
+        log_speed[k] = top_speed
+        ps = state.lateral
+        lat.amp[k], lat.amp_rate[k], lat.absition[k], lat.mode[k], lat.window_id[k] = (
+            ps.amp, ps.amp_rate, ps.absition, ps.mode, ps.window_id
+        )  # empty slots' modes are marked -1 after the loop
+        ps = state.dorsal
+        dor.amp[k], dor.amp_rate[k], dor.absition[k], dor.mode[k], dor.window_id[k] = (
+            ps.amp, ps.amp_rate, ps.absition, ps.mode, ps.window_id
+        )
         fast_steps = fast_steps + 1 if top_speed > speed_limit else 0
-        problem = check_stability(q, qd, centres, speeds, cfg, fast_steps * dt)
-        if problem is None and time.perf_counter() - wall0 > limit:
+        problem = stability_problem(
+            float(np.abs(q).max()), float(np.abs(qd).max()), m.speed_sum + centroid[0] + centroid[1] + centroid[2],
+            top_speed, m.farthest_xy, m.lowest_z, cfg, fast_steps * dt,
+        )  # fmt: skip
+        if problem is None and clock() - wall0 > limit:
             problem = f"time limit: wall clock beyond trial.wall_time_limit_s = {limit} s"
         if problem is not None:
             status, reason = "failed", f"at t = {t:.2f} s: {problem}"
             break
         if observer is not None and observer.due(t):
+            displacement = math.hypot(centroid[0] - start_centroid[0], centroid[1] - start_centroid[1])
             observer.capture(
                 StepView(
-                    t, snake, centroid, float(np.linalg.norm(centroid[:2] - start_centroid[:2])),
-                    _slot_modes(state.lateral), _slot_modes(state.dorsal), scene.world.obstacle_ids, moving,
+                    t, snake, np.array(centroid), displacement, _slot_modes(state.lateral), _slot_modes(state.dorsal),
+                    scene.world.obstacle_ids, moving,
                 )
             )  # fmt: skip
         if progress is not None and k % progress_every == 0:
@@ -216,9 +227,9 @@ def _control_loop(
         if k == steps:
             break
         state, theta = law.step(params, state, tau_ext)
-        sent = snake.command(theta, sent, dt)
-        for _ in range(substeps):
-            client.stepSimulation()
+        sent = command(theta, sent, dt)
+        for _ in substeps:
+            step_simulation()
     ts = ts.truncated(k + 1)
     for series in (ts.lateral, ts.dorsal):
         series.mode[series.window_id < 0] = EMPTY_SLOT

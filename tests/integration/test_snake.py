@@ -327,6 +327,11 @@ def flat_ground_run(tmp_path: Path, along_ratio: float, heading: float = 0.0, se
                 q, qd, _ = snake.joint_state()
                 centres, speeds = snake.kinematics()
                 assert check_stability(q, qd, centres, speeds, ExperimentConfig()) is None
+                # the trial loop's one-pass reduction gives the arrays' values to the bit
+                m = snake.motion()
+                assert m.centroid == tuple(centres.mean(axis=0).tolist())
+                assert (m.top_speed, m.lowest_z) == (float(speeds.max()), float(centres[:, 2].min()))
+                assert m.farthest_xy == math.sqrt(float((centres[:, :2] ** 2).sum(axis=1).max()))
         moved = snake.centroid() - start
     finally:
         client.disconnect()

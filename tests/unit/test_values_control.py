@@ -16,7 +16,7 @@ from harness.config.schema import ControllerConfig, DorsalPlaneConfig, PlaneConf
 from harness.control import compliance as law
 from harness.control import windows as win
 from harness.control.build import controller_params
-from harness.robot.sensing import TorqueSensor
+from harness.robot.sensing import NOISE_BLOCK, TorqueSensor
 
 REL = 1e-12
 
@@ -200,12 +200,20 @@ def test_initial_and_stepped_setpoints_of_both_planes():
     assert state.t == 0.25
 
 
+PAIR_READINGS = [{}, {"absition_scope": "region"}, {"directional_sense": "curvature"}, {"mode_nominal": "threshold"}]
+
+
+@pytest.mark.parametrize("reading", PAIR_READINGS, ids=lambda r: ",".join(f"{k}={v}" for k, v in r.items()) or "defaults")
 @pytest.mark.parametrize("modules", [8, 7])
-def test_both_planes_in_one_pass_equal_each_plane_alone(modules):
-    # `step` evaluates both planes' windows together when both are enabled with as many joints
-    # (8 modules: 4 + 4); it must give what `step_plane` gives per plane, travelling windows with
-    # empty slots included. With 7 modules (4 + 3 joints) `step` runs `step_plane` per plane.
-    params = controller_params(SnakeConfig(modules=modules), ControllerConfig(), "DS", 1.0 / 60.0, (0.02, -0.01))
+def test_both_planes_in_one_pass_equal_each_plane_alone(modules, reading):
+    # `step` evaluates both planes together when both are enabled with as many joints and
+    # slots (8 modules: 4 + 4); it must give what `step_plane` gives per plane, to the bit,
+    # travelling windows with empty slots included, under every reading of the law. With
+    # 7 modules (4 + 3 joints) `step` runs `step_plane` per plane.
+    plane = PlaneConfig().model_copy(update=reading)
+    dorsal = ControllerConfig().dorsal.model_copy(update=reading)
+    controller = ControllerConfig(lateral=plane, dorsal=dorsal)
+    params = controller_params(SnakeConfig(modules=modules), controller, "DS", 1.0 / 60.0, (0.02, -0.01))
     assert (params.pair is not None) == (modules == 8)
     state = law.init_controller(params)
     lat, dor = state.lateral, state.dorsal
@@ -463,6 +471,13 @@ def test_sensor_bias_then_noise_from_the_trial_generator():
     np.testing.assert_array_equal(sensor.update(tau), -(tau + first) + bias)
     second = reference.normal(0.0, 0.2, 3)
     np.testing.assert_array_equal(sensor.update(tau), -(tau + second) + bias)
+    # the noise is drawn in blocks of readings: the same numbers as one reading at a time
+    # (alpha = 1: the filter's estimate + 1 (raw - estimate) is raw up to its rounding)
+    estimate = sensor.estimate.copy()
+    for _ in range(3 * NOISE_BLOCK):
+        raw = -(tau + reference.normal(0.0, 0.2, 3)) + bias
+        estimate = estimate + (raw - estimate)
+        np.testing.assert_array_equal(sensor.update(tau), estimate)
 
 
 def test_sensor_without_noise_or_bias_draws_nothing():

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from harness.config.schema import ExperimentConfig
-from harness.sim.metrics import JOINT_SPEED_FAILURE, check_stability, mode_statistics, score
+from harness.sim.metrics import JOINT_SPEED_FAILURE, check_stability, mode_statistics, score, stability_problem
 from harness.sim.timeseries import TrialSeries
 
 REL = 1e-12
@@ -338,8 +338,36 @@ def test_out_of_the_world_is_per_link():
     assert check_stability(q, qd, centres, speeds, ExperimentConfig()) is None
 
 
-@pytest.mark.parametrize("which", ["q", "qd", "centres"])
+@pytest.mark.parametrize("which", ["q", "qd", "centres", "speeds"])
 def test_nan_anywhere_is_unstable(which):
     state = dict(zip(("q", "qd", "centres", "speeds"), _stable_state()))
     state[which].flat[1] = np.nan
     assert check_stability(**state, cfg=ExperimentConfig()) == "NaN in the robot's state"
+
+
+@pytest.mark.parametrize("total", [math.nan, math.inf, -math.inf])
+def test_the_scalar_check_takes_any_sum_of_the_state_for_finiteness(total):
+    # the trial loop passes the sum of the link speeds and of the centroid's coordinates
+    assert stability_problem(0.0, 0.0, total, 0.0, 0.0, 0.0, ExperimentConfig()) == "NaN in the robot's state"
+    assert stability_problem(0.0, 0.0, 1e300, 0.0, 0.0, 0.0, ExperimentConfig()) is None
+
+
+def test_the_scalar_check_is_the_array_check_on_the_arrays_reductions():
+    cfg = ExperimentConfig()
+    rng = np.random.default_rng(4)
+    reasons = set()
+    for _ in range(400):
+        q = rng.normal(0.0, 1.0, 4)
+        qd = rng.normal(0.0, 40.0, 4)
+        centres = rng.normal(0.0, 4.0, (5, 3))
+        speeds = np.abs(rng.normal(0.0, 2.0, 5))
+        fast = float(rng.uniform(0.0, 1.0))
+        xy = centres[:, :2]
+        scalar = stability_problem(
+            max(abs(x) for x in q), max(abs(x) for x in qd), float(speeds.sum() + centres.sum()), float(speeds.max()),
+            max(math.hypot(x, y) for x, y in xy), float(centres[:, 2].min()), cfg, fast,
+        )  # fmt: skip
+        arrays = check_stability(q, qd, centres, speeds, cfg, fast)
+        assert scalar == arrays
+        reasons.add(None if arrays is None else arrays.split(" ")[0])
+    assert len(reasons) >= 4  # several rules were reached
