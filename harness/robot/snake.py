@@ -146,9 +146,13 @@ class Snake:
         return sent
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q [rad], qdot [rad/s], motor torque [N m]), each (joints,)."""
+        """(q [rad], qdot [rad/s], motor torque [N m]), each (joints,): the rows of `joint_array`."""
+        return tuple(self.joint_array())
+
+    def joint_array(self) -> np.ndarray:
+        """(3, joints): q [rad], qdot [rad/s] and motor torque [N m], one query, one conversion."""
         q, qd, _, tau = zip(*self._api["joint_states"](self.body_id, self.joint_indices))
-        return np.array(q), np.array(qd), np.array(tau)
+        return np.array((q, qd, tau))
 
     def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
         """Link frame positions (N+1, 3) and orientations (N+1, 4), base first."""

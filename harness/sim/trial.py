@@ -166,7 +166,7 @@ def _control_loop(
     # bound once: a BulletClient attribute lookup builds a partial, a dataclass field is a lookup
     contact_points, step_simulation = client.getContactPoints, client.stepSimulation
     robot, ground = snake.body_id, scene.world.ground_id
-    joint_state, motion, command, update = snake.joint_state, snake.motion, snake.command, sensor.update
+    joint_array, motion, command, update = snake.joint_array, snake.motion, snake.command, sensor.update
     log_t, log_centroid, log_q, log_tau_ext = ts.t, ts.centroid, ts.q, ts.tau_ext
     log_tau_motor, log_setpoint, log_speed = ts.tau_motor, ts.setpoint, ts.max_link_speed
     lat, dor = ts.lateral, ts.dorsal
@@ -176,7 +176,8 @@ def _control_loop(
     k = 0
     for k in range(steps + 1):
         t = k * dt
-        q, qd, tau_motor = joint_state()
+        joints = joint_array()
+        q, tau_motor = joints[0], joints[2]
         m = motion()
         tau_ext = update(tau_motor)
         centroid = m.centroid
@@ -205,9 +206,10 @@ def _control_loop(
             ps.amp, ps.amp_rate, ps.absition, ps.mode, ps.window_id
         )
         fast_steps = fast_steps + 1 if top_speed > speed_limit else 0
+        q_max, qd_max = np.abs(joints[:2]).max(axis=1).tolist()
         problem = stability_problem(
-            float(np.abs(q).max()), float(np.abs(qd).max()), m.speed_sum + centroid[0] + centroid[1] + centroid[2],
-            top_speed, m.farthest_xy, m.lowest_z, cfg, fast_steps * dt,
+            q_max, qd_max, m.speed_sum + centroid[0] + centroid[1] + centroid[2], top_speed, m.farthest_xy, m.lowest_z,
+            cfg, fast_steps * dt,
         )  # fmt: skip
         if problem is None and clock() - wall0 > limit:
             problem = f"time limit: wall clock beyond trial.wall_time_limit_s = {limit} s"

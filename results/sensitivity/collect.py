@@ -13,6 +13,10 @@ limit, self-collisions). Then it applies the rule declared in README.md, mechani
 2. qualifying: DS - NC with its 95 % interval wholly above zero;
 3. the pick: fewest config keys changed from today's defaults, a tie to the larger lower bound;
 4. none qualifying: today's defaults stay.
+
+And it reads the declared confirmation (`confirmation/points.csv`, README.md, "The
+confirmation"): confirmed when, on each of its pile seeds, DS - NC has its 95 % interval wholly
+above zero and DS has the highest mean of the four controllers.
 """
 
 from __future__ import annotations
@@ -151,6 +155,65 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+CONFIRMATION = "confirmation"
+CONTROLLERS = ("NC", "PDC", "NDC", "DS")
+
+
+def confirmation() -> list[str]:
+    """The confirmation's table and verdict (markdown lines); empty before it has run."""
+    path = HERE / CONFIRMATION / "points.csv"
+    if not path.exists():
+        return []
+    with path.open(newline="", encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle))
+    by_seed: dict[str, dict[str, dict]] = defaultdict(dict)
+    for row in rows:
+        by_seed[row["world.seed"]][row["controller"]] = row
+    lines = [
+        "| world seed | NC | PDC | NDC | DS | DS - NC [95 % CI], wins | PDC - NC | NDC - NC | trials ok / failed | confirmed on this seed |",
+        "|---|---:|---:|---:|---:|---|---|---|---:|---|",
+    ]
+    verdicts = []
+    for seed in sorted(by_seed, key=int):
+        point = by_seed[seed]
+        if set(point) != set(CONTROLLERS):
+            raise SystemExit(f"{path}: world.seed {seed} lacks controllers {sorted(set(CONTROLLERS) - set(point))}")
+        mean = {c: _float(point[c]["mean"]) for c in CONTROLLERS}
+        ds = point["DS"]
+        lo = _float(ds["diff_ci_low"])
+        best = max(CONTROLLERS, key=lambda c: mean[c])
+        ok = lo > 0 and best == "DS"
+        verdicts.append(ok)
+        why = "yes" if ok else "no: " + "; ".join(
+            part for part in (
+                "" if lo > 0 else f"the DS - NC interval reaches {_signed(lo)}",
+                "" if best == "DS" else f"{best} has the highest mean",
+            ) if part
+        )  # fmt: skip
+        n_ok = sum(int(point[c]["n_ok"]) for c in CONTROLLERS)
+        n_failed = sum(int(point[c]["n_failed"]) for c in CONTROLLERS)
+
+        def diff(c: str) -> str:
+            r = point[c]
+            return f"{_signed(_float(r['diff_mean']))} [{_signed(_float(r['diff_ci_low']))}, {_signed(_float(r['diff_ci_high']))}], {r['wins']}/{r['paired_n']}"
+
+        lines.append(
+            f"| {seed} | {mean['NC']:.2f} | {mean['PDC']:.2f} | {mean['NDC']:.2f} | {mean['DS']:.2f} | {diff('DS')} | "
+            f"{diff('PDC')} | {diff('NDC')} | {n_ok} / {n_failed} | {why} |"
+        )
+    confirmed = len(verdicts) == 2 and all(verdicts)
+    return [
+        "## The confirmation",
+        "",
+        "The pick on the two declared fresh pile seeds, 5 poses x 4 repeats x 120 s, all four controllers "
+        f"(`{CONFIRMATION}/`, sweep file `sweeps/confirmation.yaml`). Velocities in body lengths per minute.",
+        "",
+        *lines,
+        "",
+        "**The pick is confirmed.**" if confirmed else "**The pick is not confirmed: today's defaults stay.**",
+    ]
+
+
 def main() -> int:
     rows = [r for name in ORDER for r in sweep_rows(name)]
     missing = [name for name in ORDER if not (HERE / name / "points.csv").exists()]
@@ -180,6 +243,9 @@ def main() -> int:
         late = [name for name in missing if name in ELIGIBLE]
         out += ["", f"Sweeps not run yet: {', '.join(missing)}; "
                 + (f"the rule is final only once {', '.join(late)} ha(s) run." if late else "none of them is eligible, so the rule's outcome stands.")]
+    confirmed = confirmation()
+    if confirmed:
+        out += ["", *confirmed]
     (HERE / "study.md").write_text("\n".join(out) + "\n", encoding="utf-8")
     print("\n".join(out[-3:]))
     return 0
