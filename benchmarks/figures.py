@@ -432,11 +432,11 @@ def figure_profile(ctx: Context, plan: Plan) -> ProfileFigure:
     groups = {
         "physics (stepSimulation)": physics,
         "controller (compliance.step)": _cumtime(stats, "control/compliance.py", "step"),
-        "robot state (Snake.joint_state + Snake.kinematics)": _cumtime(stats, "robot/snake.py", "joint_state")
-        + _cumtime(stats, "robot/snake.py", "kinematics"),
+        "robot state (Snake.joint_array + Snake.motion)": _cumtime(stats, "robot/snake.py", "joint_array")
+        + _cumtime(stats, "robot/snake.py", "motion"),
         "motor command (Snake.command)": _cumtime(stats, "robot/snake.py", "command"),
         "torque sensor (TorqueSensor.update)": _cumtime(stats, "robot/sensing.py", "update"),
-        "stability check (check_stability)": _cumtime(stats, "sim/metrics.py", "check_stability"),
+        "stability check (stability_problem)": _cumtime(stats, "sim/metrics.py", "stability_problem"),
         "loop body of run_trial (logging into arrays, bookkeeping)": sum(
             v[2] for k, v in stats.items() if k[0].endswith("sim/trial.py") and k[2] == "run_trial"
         ),

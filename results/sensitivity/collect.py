@@ -211,7 +211,52 @@ def confirmation() -> list[str]:
         *lines,
         "",
         "**The pick is confirmed.**" if confirmed else "**The pick is not confirmed: today's defaults stay.**",
+        *window_follow_up(),
     ]
+
+
+def _velocities(path: Path, controller: str) -> dict[str, dict[tuple[int, int], float]]:
+    """world seed -> {(pose, repeat): velocity} of the finished trials of `controller` in trials.csv."""
+    out: dict[str, dict[tuple[int, int], float]] = defaultdict(dict)
+    with path.open(newline="", encoding="utf-8") as handle:
+        for row in csv.DictReader(handle):
+            if row["controller"] == controller and row["status"] == "ok":
+                out[row["world.seed"]][(int(row["pose"]), int(row["repeat"]))] = float(row["velocity_bl_per_min"])
+    return out
+
+
+def window_follow_up() -> list[str]:
+    """The exploratory follow-up (`confirmation_window/`): DS with today's reading on the
+    confirmation's piles, paired with the confirmation's NC and DS (region) trials."""
+    path = HERE / "confirmation_window" / "trials.csv"
+    if not path.exists():
+        return []
+    from harness.experiment.stats import compare_pair  # the harness's own paired bootstrap
+
+    window = _velocities(path, "DS")
+    nc = _velocities(HERE / CONFIRMATION / "trials.csv", "NC")
+    region = _velocities(HERE / CONFIRMATION / "trials.csv", "DS")
+    lines = [
+        "",
+        "### Follow-up (exploratory, not declared): DS with today's reading on the same piles",
+        "",
+        "NC, PDC and NDC never read the absition, so their trials under either scope are the same to the bit; DS with "
+        "absition scope `window` (today's default) ran on the same poses, repeats and noise (`confirmation_window/`) and "
+        "is paired here with the confirmation's trials.",
+        "",
+        "| world seed | DS (window) | DS (window) - NC [95 % CI], wins | DS (region) - DS (window) [95 % CI], wins |",
+        "|---|---:|---|---|",
+    ]
+    for seed in sorted(window, key=int):
+        vs_nc = compare_pair("DS", "NC", window[seed], nc[seed])
+        vs_window = compare_pair("DS", "DS_window", region[seed], window[seed])
+        mean = sum(window[seed].values()) / len(window[seed])
+        lines.append(
+            f"| {seed} | {mean:.2f} | {_signed(vs_nc.diff_mean)} [{_signed(vs_nc.diff_ci_low)}, {_signed(vs_nc.diff_ci_high)}], "
+            f"{vs_nc.wins}/{vs_nc.paired_n} | {_signed(vs_window.diff_mean)} [{_signed(vs_window.diff_ci_low)}, "
+            f"{_signed(vs_window.diff_ci_high)}], {vs_window.wins}/{vs_window.paired_n} |"
+        )
+    return lines
 
 
 def main() -> int:
