@@ -1,7 +1,7 @@
 """Benchmarks of the harness on the default rock pile; writes benchmarks/RESULTS.md.
 
-    python benchmarks/bench.py            # full run (< 10 min on 2 cores)
-    python benchmarks/bench.py --quick    # smaller sizes (about 3 min)
+    python benchmarks/bench.py            # full run (about 21 min on 2 cores)
+    python benchmarks/bench.py --quick    # smaller sizes
 
 The measurements live in `figures.py`. This entry script imports nothing heavy at module level
 because the worker processes that `run_batch` spawns (figure 3) re-run the main module's
