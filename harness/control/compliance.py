@@ -586,7 +586,7 @@ class ControllerState:
     dorsal: PlaneState
     theta: np.ndarray = field(default_factory=lambda: np.zeros(0))  # last set-points (n_joints,) [rad]
     pair_shapes: "tuple[np.ndarray, np.ndarray] | None" = field(default=None, repr=False, compare=False)
-    """Derived, not state: both planes' weights (2, slots, J) and waves (2, J) at time t under
+    """Derived, not state: both planes' weights (2, slots, J) and waves (2, 1, J) at time t under
     `pair_params` (`step` with `ControllerParams.pair` keeps them for the next step)."""
     pair_params: "_PlanePair | None" = field(default=None, repr=False, compare=False)
 
