@@ -269,15 +269,17 @@ def replay_commands(ctx: Context, setpoints: np.ndarray) -> Commands:
 
 
 def step_raw(client: Any, snake: Any, cfg: ExperimentConfig, commands: Commands) -> None:
-    """The baseline: one batched motor command per control step, then the physics substeps."""
+    """The baseline: one joint-state read (what any controller needs) and one batched motor command
+    per control step, then the physics substeps."""
     body, joints = snake.body_id, snake.joint_indices
     n = len(joints)
     forces = [cfg.snake.torque_limit_nm] * n
     kp = [cfg.snake.actuator.position_gain] * n
     kd = [cfg.snake.actuator.velocity_gain] * n
-    send, step = client.setJointMotorControlArray, client.stepSimulation
+    read, send, step = client.getJointStates, client.setJointMotorControlArray, client.stepSimulation
     substeps = range(cfg.trial.substeps)
     for positions, velocities in zip(commands.positions, commands.velocities):
+        read(body, joints)
         send(
             body, joints, pybullet.POSITION_CONTROL, targetPositions=positions, targetVelocities=velocities,
             forces=forces, positionGains=kp, velocityGains=kd,
@@ -432,11 +434,11 @@ def figure_profile(ctx: Context, plan: Plan) -> ProfileFigure:
     groups = {
         "physics (stepSimulation)": physics,
         "controller (compliance.step)": _cumtime(stats, "control/compliance.py", "step"),
-        "robot state (Snake.joint_array + Snake.motion)": _cumtime(stats, "robot/snake.py", "joint_array")
+        "robot state (Snake.joint_lists + Snake.motion)": _cumtime(stats, "robot/snake.py", "joint_lists")
         + _cumtime(stats, "robot/snake.py", "motion"),
         "motor command (Snake.command)": _cumtime(stats, "robot/snake.py", "command"),
         "torque sensor (TorqueSensor.update)": _cumtime(stats, "robot/sensing.py", "update"),
-        "stability check (stability_problem)": _cumtime(stats, "sim/metrics.py", "stability_problem"),
+        "stability check (motion_problem)": _cumtime(stats, "sim/metrics.py", "motion_problem"),
         "loop body of run_trial (logging into arrays, bookkeeping)": sum(
             v[2] for k, v in stats.items() if k[0].endswith("sim/trial.py") and k[2] == "run_trial"
         ),
@@ -957,8 +959,8 @@ def details(f: Figures) -> str:
         "run back to back), the times in the table medians of the times.\n"
     )
     out.append(
-        "Baselines: *raw serpenoid* sends the open-loop serpenoid at A0 (slew-limited like the servo, precomputed) through one "
-        "`setJointMotorControlArray` per control step; *raw replay* sends exactly the set-points the harness logged, so its physics "
+        "Baselines: both read the joints once (`getJointStates`) and send one `setJointMotorControlArray` per control step. "
+        "*raw serpenoid* sends the open-loop serpenoid at A0 (slew-limited like the servo, precomputed); *raw replay* sends exactly the set-points the harness logged, so its physics "
         f"is the harness's: final centroid identical to the harness trial's: **{loop.replay_identical}** "
         f"(max deviation {loop.replay_deviation_m:.3g} m). The serpenoid's contacts differ from DS's, so its step cost differs a little too.\n"
     )

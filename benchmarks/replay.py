@@ -15,8 +15,8 @@ Per round, each in a freshly built identical scene (same world, snake, pose and 
   exactly the set-points and feed-forward velocities the harness sent, plus the same physics
   substeps. The physics is the harness's own: its final joint angles are compared bit for bit.
 - parts: the harness's per-step calls without the trial loop's logging, each timed
-  (`perf_counter_ns`): `Snake.joint_array`, `Snake.motion` (the centroid and the link reductions),
-  `TorqueSensor.update`, `stability_problem`, `compliance.step`, `Snake.command`, the physics. What
+  (`perf_counter_ns`): `Snake.joint_lists`, `Snake.motion` (the centroid and the link reductions),
+  `TorqueSensor.update`, `motion_problem`, `compliance.step`, `Snake.command`, the physics. What
   the harness loop costs beyond these is the trial loop's own work (logging, bookkeeping).
 
 The variants run in a different order every round (A/B/A/B) so that load from other processes
@@ -47,11 +47,11 @@ from harness.control.build import controller_params
 from harness.robot.sensing import TorqueSensor
 from harness.sim import trial as trial_module
 from harness.sim.calibration import friction_offsets
-from harness.sim.metrics import stability_problem
+from harness.sim.metrics import motion_problem
 from harness.core.bullet import pybullet
 from harness.sim.scene import Scene, build_scene, draw_pose, jitter_pose, lay_snake
 
-PARTS = ("joint_array", "motion", "sensor", "stability", "controller", "command", "physics")
+PARTS = ("joint_lists", "motion", "sensor", "stability", "controller", "command", "physics")
 
 
 @dataclass
@@ -186,22 +186,20 @@ def parts_loop(setup: Setup, steps: int) -> dict[str, int]:
     totals = dict.fromkeys(PARTS, 0)
     try:
         sensor = TorqueSensor.create(cfg.snake.sensor, snake.n_joints, dt, repeat_rng)
-        sent = np.zeros(snake.n_joints)
+        sent = [0.0] * snake.n_joints
         substeps = range(cfg.trial.substeps)
         step, clock = client.stepSimulation, time.process_time_ns
         fast_steps = 0
         for _ in range(steps):
             t0 = clock()
-            joints = snake.joint_array()
+            q, qd, tau_motor = snake.joint_lists()
             t1 = clock()
             m = snake.motion()
             t2 = clock()
-            tau_ext = sensor.update(joints[2])
+            tau_ext = sensor.update(tau_motor)
             t3 = clock()
             fast_steps = fast_steps + 1 if m.top_speed > cfg.trial.max_link_speed_m_s else 0
-            q_max, qd_max = np.abs(joints[:2]).max(axis=1).tolist()
-            total = m.speed_sum + m.centroid[0] + m.centroid[1] + m.centroid[2]
-            stability_problem(q_max, qd_max, total, m.top_speed, m.farthest_xy, m.lowest_z, cfg, fast_steps * dt)
+            motion_problem(q, qd, m, cfg, fast_steps * dt)
             t4 = clock()
             state, theta = law.step(params, state, tau_ext)
             t5 = clock()

@@ -38,9 +38,10 @@ import queue
 import shutil
 import threading
 import time
+import contextlib
 import weakref
 from pathlib import Path
-from typing import Any, Protocol, Sequence
+from typing import Any, Iterator, Protocol, Sequence
 
 import cv2
 import numpy as np
@@ -148,6 +149,32 @@ def _publish(partial: Path, path: Path) -> None:
     os.replace(partial, path)
 
 
+@contextlib.contextmanager
+def _opencv_open_quietly(fourcc: str) -> Iterator[None]:
+    """Opening a VP8 writer, OpenCV's FFmpeg backend prints "tag 0x30385056/'VP80' is not
+    supported with codec id 139 and format 'webm / WebM'" to the process's stderr and then
+    writes VP8 in WebM all the same (opencv/opencv#8919, closed as won't fix; OpenCV's log level
+    does not reach it). For VP8 only, stderr is pointed at /dev/null while the writer opens; a
+    writer that fails to open is still reported (`isOpened`)."""
+    if fourcc != FORMAT_FOURCC["webm"]:
+        yield
+        return
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr to silence
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+            try:
+                yield
+            finally:
+                os.dup2(saved, 2)
+    finally:
+        os.close(saved)
+
+
 class CvVideoWriter:
     """Streams (height, width, 3) BGR uint8 frames to an OpenCV VideoWriter.
 
@@ -166,7 +193,8 @@ class CvVideoWriter:
                 f"(a folder has the video's name)"
             )
         self._partial = partial_path(path)
-        self._writer = cv2.VideoWriter(str(self._partial), cv2.VideoWriter.fourcc(*fourcc), float(fps), self._size)
+        with _opencv_open_quietly(fourcc):
+            self._writer = cv2.VideoWriter(str(self._partial), cv2.VideoWriter.fourcc(*fourcc), float(fps), self._size)
         self._unpublished = weakref.finalize(self, _discard, self._partial)
         if not self._writer.isOpened():
             self._writer.release()

@@ -16,6 +16,7 @@ it also averages the constraint solver's step-to-step jitter).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
@@ -35,8 +36,14 @@ class TorqueSensor:
     rng: np.random.Generator
     estimate: np.ndarray  # (joints,) current tau_ext [N m]
     primed: bool = False
-    _noise: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)  # drawn, not yet used
+    _noise: list = field(default_factory=list, repr=False)  # rows drawn, not yet used
     _next: int = 0  # next row of _noise
+    _bias: list = field(default_factory=list, repr=False)  # `bias` as Python floats
+    _estimate: list = field(default_factory=list, repr=False)  # `estimate` as Python floats
+
+    def __post_init__(self) -> None:
+        self._bias = np.asarray(self.bias, dtype=float).tolist()
+        self._estimate = np.asarray(self.estimate, dtype=float).tolist()
 
     @classmethod
     def create(cls, cfg: SensorConfig, n_joints: int, dt: float, rng: np.random.Generator) -> "TorqueSensor":
@@ -45,24 +52,25 @@ class TorqueSensor:
         alpha = 1.0 if tc <= 0 else 1.0 - np.exp(-dt / tc)
         return cls(noise_std=cfg.noise_std_nm, bias=bias, alpha=float(alpha), rng=rng, estimate=np.zeros(n_joints))
 
-    def update(self, tau_motor: np.ndarray) -> np.ndarray:
-        """One reading of the motor torques (joints,) [N m] -> tau_ext (joints,) [N m].
+    def update(self, tau_motor: Sequence[float]) -> np.ndarray:
+        """One reading of the motor torques (joints,) [N m] -> tau_ext (joints,) [N m], a new array.
 
-        The returned array is the sensor's estimate, updated in place by the next reading."""
+        On Python floats, element by element in the order of the array form
+        `bias - (tau_motor + noise)`, then `estimate + (raw - estimate) * alpha`: the same values
+        (tests/unit/test_values_control.py), without a numpy call per operation."""
         if self.noise_std > 0:
             if self._next == len(self._noise):
-                self._noise = self.rng.normal(0.0, self.noise_std, (NOISE_BLOCK, len(self.bias)))
+                self._noise = self.rng.normal(0.0, self.noise_std, (NOISE_BLOCK, len(self.bias))).tolist()
                 self._next = 0
             noise = self._noise[self._next]
             self._next += 1
-            raw = np.subtract(self.bias, np.add(tau_motor, noise))  # -reading + bias
+            raw = [b - (t + n) for b, t, n in zip(self._bias, tau_motor, noise)]
         else:
-            raw = np.subtract(self.bias, tau_motor)
-        if not self.primed:
-            self.estimate = raw
-            self.primed = True
-        else:
-            raw -= self.estimate
-            raw *= self.alpha
-            self.estimate += raw  # estimate += alpha (raw - estimate)
+            raw = [b - t for b, t in zip(self._bias, tau_motor)]
+        if self.primed:
+            alpha = self.alpha
+            raw = [e + (r - e) * alpha for e, r in zip(self._estimate, raw)]
+        self.primed = True
+        self._estimate = raw
+        self.estimate = np.array(raw)
         return self.estimate

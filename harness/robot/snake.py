@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import numpy as np
 from harness.core.bullet import pybullet
@@ -120,25 +120,38 @@ class Snake:
         for j, angle in zip(self.joint_indices, q):
             self.client.resetJointState(self.body_id, j, float(angle), 0.0)
 
-    def command(self, target: np.ndarray, previous: np.ndarray, dt: float) -> np.ndarray:
-        """Send set-points (joints,) [rad]; returns the slew-limited set-points actually sent."""
+    def command(self, target: Sequence[float], previous: Sequence[float], dt: float) -> list[float]:
+        """Send set-points (joints,) [rad]; returns the slew-limited set-points actually sent.
+
+        sent = clip(previous + clip(target - previous, -step, step), -limit, limit) on Python
+        floats, in np.clip's operations and order (maximum, then minimum; a NaN passes through)."""
         step = self.cfg.speed_limit_rad_s * dt
-        limit = self.cfg.joint_limit_rad
-        # sent = clip(previous + clip(target - previous, -step, step), -limit, limit), with
-        # np.clip's operations (maximum, then minimum) into one buffer
-        delta = np.subtract(target, previous)
-        np.maximum(delta, -step, out=delta)
-        np.minimum(delta, step, out=delta)
-        sent = np.add(previous, delta)
-        np.maximum(sent, -limit, out=sent)
-        np.minimum(sent, limit, out=sent)
+        low, limit = -step, self.cfg.joint_limit_rad
+        if isinstance(target, np.ndarray):
+            target = target.tolist()
+        if isinstance(previous, np.ndarray):
+            previous = previous.tolist()
+        sent, rates = [], []
+        for goal, before in zip(target, previous):
+            delta = goal - before
+            if delta < low:
+                delta = low
+            if delta > step:
+                delta = step
+            x = before + delta
+            if x < -limit:
+                x = -limit
+            if x > limit:
+                x = limit
+            sent.append(x)
+            rates.append((x - before) / dt)
         api = self._api
         api["send"](
             self.body_id,
             self.joint_indices,
             pybullet.POSITION_CONTROL,
-            targetPositions=sent.tolist(),
-            targetVelocities=((sent - previous) / dt).tolist(),
+            targetPositions=sent,
+            targetVelocities=rates,
             forces=api["forces"],
             positionGains=api["position_gains"],
             velocityGains=api["velocity_gains"],
@@ -151,8 +164,12 @@ class Snake:
 
     def joint_array(self) -> np.ndarray:
         """(3, joints): q [rad], qdot [rad/s] and motor torque [N m], one query, one conversion."""
+        return np.array(self.joint_lists())
+
+    def joint_lists(self) -> tuple[tuple, tuple, tuple]:
+        """q [rad], qdot [rad/s] and motor torque [N m] as tuples of Python floats, one query."""
         q, qd, _, tau = zip(*self._api["joint_states"](self.body_id, self.joint_indices))
-        return np.array((q, qd, tau))
+        return q, qd, tau
 
     def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
         """Link frame positions (N+1, 3) and orientations (N+1, 4), base first."""
@@ -204,17 +221,33 @@ class Snake:
         """What the trial needs of the links at every control step, from one query on Python
         floats: `kinematics` reduced to the centroid (its centres' mean), the fastest link,
         the link centre farthest from the world's z axis and the lowest one."""
-        centres, speeds = self._link_centres_and_speeds()
-        xs, ys, zs = centres[0::3], centres[1::3], centres[2::3]
-        n = len(xs)
-        # np.mean(axis=0) on (n, 3) adds the rows in order, then divides by n: the same values
-        sx, sy, sz = xs[0], ys[0], zs[0]
-        for k in range(1, n):
-            sx += xs[k]
-            sy += ys[k]
-            sz += zs[k]
-        farthest = max(x * x + y * y for x, y in zip(xs, ys))
-        return Motion((sx / n, sy / n, sz / n), max(speeds), math.sqrt(farthest), min(zs), math.fsum(speeds))
+        api, body = self._api, self.body_id
+        (sx, sy, sz), _ = api["base_pose"](body)  # the base is reported at its centre (offset 0)
+        (vx, vy, vz), _ = api["base_velocity"](body)
+        states = api["link_states"](body, self.joint_indices, computeLinkVelocity=1, computeForwardKinematics=1)
+        sqrt = math.sqrt
+        speeds = [sqrt(vx * vx + vy * vy + vz * vz)]
+        farthest, lowest = sx * sx + sy * sy, sz
+        for ox, state in zip(api["offsets_x"], states):
+            # the centre as in `_link_centres_and_speeds`; the centroid summed in np.mean's
+            # order (rows in order, then divided by n); max and min as over the lists
+            px, py, pz = state[4]
+            a0, a1, a2, w = state[5]
+            t1 = 2.0 * (a2 * ox)
+            t2 = 2.0 * (0.0 - a1 * ox)
+            x, y, z = px + (ox + (a1 * t2 - a2 * t1)), py + (w * t1 - a0 * t2), pz + (w * t2 + a0 * t1)
+            sx += x
+            sy += y
+            sz += z
+            r = x * x + y * y
+            if r > farthest:
+                farthest = r
+            if z < lowest:
+                lowest = z
+            vx, vy, vz = state[6]
+            speeds.append(sqrt(vx * vx + vy * vy + vz * vz))
+        n = len(states) + 1
+        return Motion((sx / n, sy / n, sz / n), max(speeds), sqrt(farthest), lowest, math.fsum(speeds))
 
 
 class Motion(NamedTuple):

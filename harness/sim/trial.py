@@ -33,7 +33,7 @@ from harness.core.names import EMPTY_SLOT
 from harness.core.seeds import TrialSeeds
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
-from harness.sim.metrics import read_contacts, score, stability_problem
+from harness.sim.metrics import motion_problem, read_contacts, score
 from harness.sim.scene import Scene, build_scene, lay_snake, start_pose
 from harness.sim.timeseries import TrialSeries
 from harness.worlds.kind import kind_of
@@ -131,9 +131,9 @@ def run_trial(
         scene.client.disconnect()
 
 
-def _settle_robot(cfg: ExperimentConfig, scene: Scene, q0: np.ndarray, dt: float) -> np.ndarray:
+def _settle_robot(cfg: ExperimentConfig, scene: Scene, q0: np.ndarray, dt: float) -> list[float]:
     """Hold the straight shape for trial.settle_s so the robot comes to rest; the last set-points."""
-    sent = q0.copy()
+    sent = q0.tolist()
     for _ in range(int(round(cfg.trial.settle_s / dt))):
         sent = scene.snake.command(q0, sent, dt)
         for _ in range(cfg.trial.substeps):
@@ -146,7 +146,7 @@ def _control_loop(
     scene: Scene,
     params: law.ControllerParams,
     sensor: TorqueSensor,
-    sent: np.ndarray,
+    sent: list[float],
     duration: float,
     dt: float,
     wall0: float,
@@ -166,7 +166,7 @@ def _control_loop(
     # bound once: a BulletClient attribute lookup builds a partial, a dataclass field is a lookup
     contact_points, step_simulation = client.getContactPoints, client.stepSimulation
     robot, ground = snake.body_id, scene.world.ground_id
-    joint_array, motion, command, update = snake.joint_array, snake.motion, snake.command, sensor.update
+    joint_lists, motion, command, update = snake.joint_lists, snake.motion, snake.command, sensor.update
     log_t, log_centroid, log_q, log_tau_ext = ts.t, ts.centroid, ts.q, ts.tau_ext
     log_tau_motor, log_setpoint, log_speed = ts.tau_motor, ts.setpoint, ts.max_link_speed
     lat, dor = ts.lateral, ts.dorsal
@@ -176,8 +176,7 @@ def _control_loop(
     k = 0
     for k in range(steps + 1):
         t = k * dt
-        joints = joint_array()
-        q, tau_motor = joints[0], joints[2]
+        q, qd, tau_motor = joint_lists()
         m = motion()
         tau_ext = update(tau_motor)
         centroid = m.centroid
@@ -206,11 +205,7 @@ def _control_loop(
             ps.amp, ps.amp_rate, ps.absition, ps.mode, ps.window_id
         )
         fast_steps = fast_steps + 1 if top_speed > speed_limit else 0
-        q_max, qd_max = np.abs(joints[:2]).max(axis=1).tolist()
-        problem = stability_problem(
-            q_max, qd_max, m.speed_sum + centroid[0] + centroid[1] + centroid[2], top_speed, m.farthest_xy, m.lowest_z,
-            cfg, fast_steps * dt,
-        )  # fmt: skip
+        problem = motion_problem(q, qd, m, cfg, fast_steps * dt)
         if problem is None and clock() - wall0 > limit:
             problem = f"time limit: wall clock beyond trial.wall_time_limit_s = {limit} s"
         if problem is not None:

@@ -15,7 +15,7 @@ module, its schema class and its world file, nothing else:
 - `describe(recipe)`: what the world holds, counted as the user thinks of it ("3150 rocks");
   `describe_config(cfg)` the same before it is built ("3150 rocks" asked for);
 - `first_build_note(cfg)`: what a build that is not cached will cost, for the note logged before
-  it starts ("the first build settles it, about 3 minutes on 2 cores"), or None when it is quick;
+  it starts ("the first build settles it, about 2 minutes on 2 cores"), or None when it is quick;
 - `check(cfg)`: every check of the config that needs no simulation (raise `WorldBuildError`);
   `harness validate` and `harness run` call it before building anything.
 """

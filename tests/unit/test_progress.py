@@ -62,7 +62,7 @@ def test_settle_text_of_any_report():
 def test_note_before_a_first_build_counts_rocks_and_pegs(tmp_path):
     pile = RockPileWorld(rocks=3150, region_m=[10.5, 10.5])
     note = build_note(pile, 7, tmp_path)
-    assert note.startswith("building the rock pile (3150 rocks, seed 7): the first build settles it, about 3 minutes on 2 cores")
+    assert note.startswith("building the rock pile (3150 rocks, seed 7): the first build settles it, about 2 minutes on 2 cores")
     assert f"later runs read it from {tmp_path / 'worlds'}" in note
     small = build_note(RockPileWorld(rocks=60, region_m=[1.5, 1.5]), 7, None)
     assert small == "building the rock pile (60 rocks, seed 7): the first build settles it, under a minute on 2 cores"

@@ -459,6 +459,22 @@ def test_sensor_lowpass_by_hand():
     np.testing.assert_allclose(sensor.update(np.array([3.0, 0.0])), [-1.0 - 2 * alpha, 2.0 - 2 * alpha], rtol=REL)
 
 
+def test_sensor_on_floats_is_the_array_form_to_the_bit():
+    # low-pass, noise and bias: the reading computed on Python floats is the array formula
+    cfg = SensorConfig(noise_std_nm=0.3, bias_std_nm=0.4, filter_time_constant_s=0.05)
+    sensor = TorqueSensor.create(cfg, 5, 1.0 / 60.0, np.random.default_rng(2))
+    reference = np.random.default_rng(2)
+    bias = reference.normal(0.0, 0.4, 5)
+    rng = np.random.default_rng(9)
+    estimate = None
+    for _ in range(2 * NOISE_BLOCK + 3):
+        tau = rng.normal(0.0, 2.0, 5)
+        raw = bias - (tau + reference.normal(0.0, 0.3, 5))
+        estimate = raw if estimate is None else estimate + (raw - estimate) * sensor.alpha
+        got = sensor.update(tuple(tau.tolist()))
+        assert isinstance(got, np.ndarray) and got.tobytes() == estimate.tobytes()
+
+
 def test_sensor_bias_then_noise_from_the_trial_generator():
     cfg = SensorConfig(noise_std_nm=0.2, bias_std_nm=0.5, filter_time_constant_s=0.0)
     sensor = TorqueSensor.create(cfg, 3, 0.01, np.random.default_rng(11))

@@ -164,6 +164,26 @@ def test_spawn_applies_the_skin_to_every_link_and_the_damping_to_every_joint():
     assert [(c[1], c[2]["jointDamping"]) for c in damping] == [(0, 0.25), (1, 0.25), (2, 0.25)]
 
 
+def test_command_on_floats_is_np_clip_of_the_slew_to_the_bit():
+    # the set-points are computed on Python floats in np.clip's operations and order; a NaN passes
+    cfg = CFG.model_copy(update={"speed_limit_rad_s": 2.2, "joint_limit_rad": 1.0})
+    client = FakeClient([(0.0, 0.0, 0.0)] * 4, [(0.0, 0.0, 0.0, 1.0)] * 4)
+    snake = _spawn(client, cfg)
+    rng = np.random.default_rng(3)
+    dt = 1.0 / 60.0
+    step = 2.2 * dt
+    for k in range(300):
+        target, previous = rng.normal(0.0, 1.0, 3), rng.normal(0.0, 0.7, 3)
+        if k % 50 == 0:
+            target[k % 3] = np.nan
+        expected = np.clip(previous + np.clip(target - previous, -step, step), -1.0, 1.0)
+        args = (target, previous) if k % 2 else (target.tolist(), tuple(previous.tolist()))
+        sent = snake.command(*args, dt)
+        assert np.asarray(sent).tobytes() == expected.tobytes()
+        _, _, kwargs = client.calls[-1]
+        assert np.asarray(kwargs["targetVelocities"]).tobytes() == ((expected - previous) / dt).tobytes()
+
+
 def test_command_slew_limits_and_clips_the_setpoints():
     # speed limit 2.2 rad/s at dt = 0.1 s: at most 0.22 rad per step; joint range +-1.0 rad
     cfg = CFG.model_copy(update={"speed_limit_rad_s": 2.2, "joint_limit_rad": 1.0})

@@ -134,6 +134,19 @@ def test_video_writer_frame_count_and_size(tmp_path: Path, fmt: str) -> None:
     assert np.abs(frames[-1].astype(int) - frames[0].astype(int)).mean() > 1.0
 
 
+@pytest.mark.parametrize("fmt", ["mp4", "webm"])
+def test_opening_a_writer_prints_nothing_and_stderr_comes_back(tmp_path: Path, capfd, fmt: str) -> None:
+    # OpenCV's FFmpeg backend prints a harmless tag warning when it opens VP8 in WebM
+    writer = open_frame_writer(video_path(tmp_path, "video", fmt), fmt, 10.0, W, H)
+    writer.write(_synthetic(0))
+    writer.close()
+    import os
+
+    os.write(2, b"after\n")
+    out, err = capfd.readouterr()
+    assert (out, err) == ("", "after\n")
+
+
 def test_png_writer_writes_numbered_files(tmp_path: Path) -> None:
     path = video_path(tmp_path, "video", "png")
     writer = open_frame_writer(path, "png", 10.0, W, H)

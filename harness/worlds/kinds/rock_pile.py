@@ -23,10 +23,10 @@ def rock_obj_path(folder: Path, recipe: WorldRecipe, index: int) -> Path:
     return folder / f"rock_{index:03d}_{sha.hexdigest()[:12]}.obj"
 
 
-FIRST_BUILD_WALL_S_PER_ROCK = 0.045
+FIRST_BUILD_WALL_S_PER_ROCK = 0.035
 """Wall time of a first build (generation and settling) per rock on 2 cores [s], for the note
-before a build only: the default 3150-rock pile took 140 s (31 s making the rocks in 2
-processes, 106 s settling in 4 strips, 2 at a time), at a load average of 1.4-2.8 (2 cores)."""
+before a build only: the default 3150-rock pile took 103-110 s on a quiet machine (benchmark,
+and `harness preview` with an empty cache), 140 s at a load average of 1.4-2.8."""
 
 
 @register
@@ -96,5 +96,6 @@ class RockPile(WorldKind):
 
     def first_build_note(self, cfg):
         seconds = cfg.rocks * FIRST_BUILD_WALL_S_PER_ROCK
-        about = f"about {math.ceil(seconds / 60):.0f} minutes" if seconds >= 90 else "under a minute"
+        minutes = max(2, round(seconds / 60))
+        about = f"about {minutes} minutes" if seconds >= 90 else "under a minute" if seconds < 60 else "about a minute"
         return f"the first build settles it, {about} on 2 cores"
