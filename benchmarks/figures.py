@@ -183,10 +183,16 @@ def settle_steps(cfg: ExperimentConfig) -> int:
 class TrialTiming:
     total_s: float
     build_s: float
+    cpu_total_s: float = math.nan  # the same, in this process's CPU time (`time.process_time`)
+    cpu_build_s: float = math.nan
 
     @property
     def loop_s(self) -> float:
         return self.total_s - self.build_s
+
+    @property
+    def loop_cpu_s(self) -> float:
+        return self.cpu_total_s - self.cpu_build_s
 
 
 @dataclass(frozen=True)
@@ -198,15 +204,15 @@ class Commands:
 
 
 @contextlib.contextmanager
-def timed_scene_builds() -> Iterator[list[float]]:
-    """Times every `build_scene` that `run_trial` makes (the harness is not modified)."""
+def timed_scene_builds() -> Iterator[list[tuple[float, float]]]:
+    """Times every `build_scene` that `run_trial` makes (wall, CPU) [s] (the harness is not modified)."""
     original = trial_module.build_scene
-    durations: list[float] = []
+    durations: list[tuple[float, float]] = []
 
     def timed(*args: Any, **kwargs: Any) -> Scene:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         scene = original(*args, **kwargs)
-        durations.append(time.perf_counter() - start)
+        durations.append((time.perf_counter() - start, time.process_time() - cpu))
         return scene
 
     trial_module.build_scene = timed
@@ -219,7 +225,7 @@ def timed_scene_builds() -> Iterator[list[float]]:
 def harness_trial(ctx: Context, duration_s: float, video_dir: Path | None = None) -> tuple[TrialTiming, TrialResult]:
     seeds = ctx.seeds()
     with timed_scene_builds() as builds:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         observer = None
         if video_dir is not None:
             centre = ctx.cfg.world.start_region.center_m
@@ -227,10 +233,10 @@ def harness_trial(ctx: Context, duration_s: float, video_dir: Path | None = None
         result = trial_module.run_trial(
             ctx.cfg, CONTROLLER, ctx.pose, seeds, ctx.offset_pair(), ctx.cache_dir, observer=observer, duration_s=duration_s
         )
-        total = time.perf_counter() - start
+        total, cpu_total = time.perf_counter() - start, time.process_time() - cpu
     if result.status != "ok":
         say(f"  warning: harness trial {result.status}: {result.reason}")
-    return TrialTiming(total, builds[0]), result
+    return TrialTiming(total, builds[0][0], cpu_total, builds[0][1]), result
 
 
 def slew_limited(targets: np.ndarray, max_step: float, limit: float, dt_s: float) -> Commands:
@@ -298,16 +304,16 @@ def lay_like_harness(ctx: Context, scene: Scene) -> None:
 
 def raw_trial(ctx: Context, commands: Commands) -> tuple[TrialTiming, np.ndarray]:
     """Build, lay, step with `commands`, disconnect; returns the timing and the final centroid."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     scene = build_scene(ctx.cfg, ctx.seeds().world, ctx.cache_dir)
-    built = time.perf_counter()
+    built, cpu_built = time.perf_counter(), time.process_time()
     try:
         lay_like_harness(ctx, scene)
         step_raw(scene.client, scene.snake, ctx.cfg, commands)
         centroid = scene.snake.centroid()
     finally:
         scene.client.disconnect()
-    return TrialTiming(time.perf_counter() - start, built - start), centroid
+    return TrialTiming(time.perf_counter() - start, built - start, time.process_time() - cpu, cpu_built - cpu), centroid
 
 
 @dataclass
@@ -320,10 +326,14 @@ class LoopFigure:
     replay_identical: bool = False
     replay_deviation_m: float = 0.0
 
-    def ratio(self, baseline: list[TrialTiming], include_build: bool = False) -> float:
+    def ratio(self, baseline: list[TrialTiming], include_build: bool = False, cpu: bool = False) -> float:
         """Median over runs of harness / baseline within the same run (both ran minutes apart at
-        most, so a slow spell of the machine affects both sides of a pair)."""
-        pick = (lambda t: t.total_s) if include_build else (lambda t: t.loop_s)
+        most, so a slow spell of the machine affects both sides of a pair); `cpu`: of the loops'
+        CPU time in this process instead of wall time."""
+        if cpu:
+            pick = lambda t: t.loop_cpu_s  # noqa: E731
+        else:
+            pick = (lambda t: t.total_s) if include_build else (lambda t: t.loop_s)
         return median([pick(h) / pick(b) for h, b in zip(self.harness, baseline)])
 
     def overhead_us_per_control_step(self) -> float:
@@ -892,6 +902,9 @@ def _rows(f: Figures) -> list[Row]:
         Row("1b. same, raw loop replays the harness's own commands (identical physics)", harness_loop,
             f"{median([t.loop_s for t in loop.replay]):.3f} s", loop.ratio(loop.replay), f"<= {TARGET_LOOP_RATIO:.2f}",
             loop_dominant(f)),
+        Row("1d. as 1b, in CPU time (this process; another process's load counts less)", f"{median([t.loop_cpu_s for t in loop.harness]):.3f} s",
+            f"{median([t.loop_cpu_s for t in loop.replay]):.3f} s", loop.ratio(loop.replay, cpu=True), "info",
+            f"wall-clock ratio of the same runs {loop.ratio(loop.replay):.3f}"),
         Row("1c. trial incl. world build (harness / raw serpenoid)", f"{median([t.total_s for t in loop.harness]):.3f} s",
             f"{median([t.total_s for t in loop.serpenoid]):.3f} s", loop.ratio(loop.serpenoid, include_build=True), "info"),
         Row("0. first build of the default pile, empty cache (wall / 120 s)", f"{build.get('recipe_wall_s', math.nan):.1f} s",

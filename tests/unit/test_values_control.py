@@ -475,6 +475,15 @@ def test_sensor_on_floats_is_the_array_form_to_the_bit():
         assert isinstance(got, np.ndarray) and got.tobytes() == estimate.tobytes()
 
 
+def test_a_primed_sensor_filters_from_the_estimate_it_was_given():
+    sensor = TorqueSensor(
+        noise_std=0.0, bias=np.array([0.5, -0.5]), alpha=0.25, rng=np.random.default_rng(0),
+        estimate=np.array([1.0, 2.0]), primed=True,
+    )  # fmt: skip
+    # raw = bias - tau = [0.5 - 2, -0.5 - 1] = [-1.5, -1.5]; estimate + 0.25 (raw - estimate)
+    np.testing.assert_allclose(sensor.update([2.0, 1.0]), [1.0 + 0.25 * -2.5, 2.0 + 0.25 * -3.5], rtol=1e-15)
+
+
 def test_sensor_bias_then_noise_from_the_trial_generator():
     cfg = SensorConfig(noise_std_nm=0.2, bias_std_nm=0.5, filter_time_constant_s=0.0)
     sensor = TorqueSensor.create(cfg, 3, 0.01, np.random.default_rng(11))

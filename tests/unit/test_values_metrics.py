@@ -406,3 +406,21 @@ def test_the_loops_check_sees_a_bad_joint_value_anywhere(joint, bad, which):
     values[which][joint] = bad
     got = motion_problem(tuple(values["q"]), tuple(values["qd"]), _motion_of(centres, speeds), ExperimentConfig())
     assert got == "NaN in the robot's state"
+
+
+@pytest.mark.parametrize("where", ["x", "y", "z", "speeds"])
+def test_the_loops_check_sees_a_bad_centroid_coordinate_or_speed(where):
+    q, qd, centres, speeds = _stable_state()
+    m = _motion_of(centres, speeds)
+    bad = {"x": m._replace(centroid=(math.nan, 0.0, 0.0)), "y": m._replace(centroid=(0.0, math.nan, 0.0)),
+           "z": m._replace(centroid=(0.0, 0.0, math.inf)), "speeds": m._replace(speed_sum=math.nan)}[where]
+    assert motion_problem(tuple(q), tuple(qd), bad, ExperimentConfig()) == "NaN in the robot's state"
+
+
+def test_a_fast_link_without_a_duration_is_not_yet_launched():
+    # fast_for_s defaults to 0: one fast step is a contact impulse, not a launch
+    cfg = ExperimentConfig()
+    q, qd, centres, speeds = _stable_state()
+    speeds[2] = 1.5 * cfg.trial.max_link_speed_m_s
+    assert motion_problem(tuple(q), tuple(qd), _motion_of(centres, speeds), cfg) is None
+    assert stability_problem(0.0, 0.0, 0.0, float(speeds[2]), 0.0, 0.0, cfg) is None

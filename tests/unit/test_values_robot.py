@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from harness.config.schema import SnakeConfig
+from harness.core.bullet import pybullet
 from harness.robot.snake import Snake, _cross, _rotate, heading_quaternion
 from harness.robot.urdf import link_centres, link_lengths, link_masses
 
@@ -110,6 +111,7 @@ class FakeClient:
 
     def setJointMotorControlArray(self, body, joints, mode, **kwargs):
         self.calls.append(("setJointMotorControlArray", joints, kwargs))
+        self.commanded = (body, mode)
 
 
 def _spawn(client: FakeClient, cfg: SnakeConfig = CFG) -> Snake:
@@ -193,7 +195,41 @@ def test_command_slew_limits_and_clips_the_setpoints():
     np.testing.assert_allclose(sent, [0.22, 0.4, 1.0], rtol=1e-12)
     _, joints, kwargs = client.calls[-1]
     assert joints == [0, 1, 2]
+    assert client.commanded == (7, pybullet.POSITION_CONTROL)  # the robot's body, position control
     np.testing.assert_allclose(kwargs["targetPositions"], [0.22, 0.4, 1.0], rtol=1e-12)
     np.testing.assert_allclose(kwargs["targetVelocities"], [2.2, -1.0, 1.0], rtol=1e-9)
     assert kwargs["forces"] == [7.0] * 3
     assert kwargs["positionGains"] == [0.3] * 3 and kwargs["velocityGains"] == [1.0] * 3
+
+
+def _random_unit_quaternions(rng: np.random.Generator, n: int) -> list:
+    q = rng.normal(size=(n, 4))
+    return (q / np.linalg.norm(q, axis=1, keepdims=True)).tolist()
+
+
+def test_motion_is_kinematics_reduced_to_the_bit():
+    # random link frames and velocities: the one-pass reductions equal the array forms exactly
+    rng = np.random.default_rng(8)
+    for _ in range(50):
+        positions = rng.normal(0.0, 3.0, (4, 3))
+        velocities = rng.normal(0.0, 1.0, (4, 3))
+        snake = _spawn(FakeClient(positions, _random_unit_quaternions(rng, 4), velocities))
+        centres, speeds = snake.kinematics()
+        m = snake.motion()
+        assert np.array(m.centroid).tobytes() == centres.mean(axis=0).tobytes()
+        assert m.top_speed == speeds.max()
+        assert m.farthest_xy == math.sqrt(float((centres[:, :2] ** 2).sum(axis=1).max()))
+        assert m.lowest_z == centres[:, 2].min()
+        assert m.speed_sum == math.fsum(speeds.tolist())
+
+
+def test_motion_by_hand():
+    # straight along +x from the origin, no rotation: centres x = -0.06 (base), 0.05, 0.15, 0.26
+    # (offsets 0, 0.05, 0.05, 0.06 on frames at 0, 0, 0.1, 0.2); the tail link rises to z = 0.5
+    positions = [(-0.06, 0.0, 0.03), (0.0, 0.0, 0.03), (0.1, 0.0, 0.03), (0.2, 0.0, 0.5)]
+    velocities = [(0.0, 0.0, 0.0), (3.0, 4.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, -1.0)]
+    snake = _spawn(FakeClient(positions, [(0.0, 0.0, 0.0, 1.0)] * 4, velocities))
+    m = snake.motion()
+    assert m.centroid == pytest.approx((0.1, 0.0, (0.03 * 3 + 0.5) / 4), rel=1e-12)
+    assert m.top_speed == 5.0 and m.speed_sum == 6.0
+    assert m.farthest_xy == pytest.approx(0.26, rel=1e-12) and m.lowest_z == 0.03
