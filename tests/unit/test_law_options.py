@@ -105,6 +105,18 @@ def test_region_absitions_stay_zero_without_torque():
     for plane in (state.lateral, state.dorsal):
         np.testing.assert_allclose(plane.region_absition, 0.0, atol=1e-12)
         assert np.all(plane.region_mode == law.MODE_NC)
+        assert plane.region_mode.dtype == np.int8 and plane.mode.dtype == np.int8  # as logged
+
+
+@pytest.mark.parametrize("controller", ["NC", "DS"])
+def test_window_scope_carries_no_region_state(controller):
+    params = make(controller)
+    state = law.init_controller(params)
+    for _ in range(90):
+        state, _ = law.step(params, state, np.full(params.n_joints, 0.3))
+    for plane in (state.lateral, state.dorsal):
+        assert plane.region_absition is None and plane.region_mode is None
+        assert plane.window_id.dtype == np.int64
 
 
 def head_squeeze(plane, newtons):
