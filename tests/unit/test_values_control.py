@@ -203,22 +203,35 @@ def test_initial_and_stepped_setpoints_of_both_planes():
 PAIR_READINGS = [{}, {"absition_scope": "region"}, {"directional_sense": "curvature"}, {"mode_nominal": "threshold"}]
 
 
+PAIR_CASES = {
+    "same": ({}, {}),
+    # the dorsal windows travel at another speed: the planes' windows are born at other steps
+    "dorsal_omega": ({}, {"temporal_frequency_rad_s": 1.3}),
+    # set-points beyond the joint range: the clip engages
+    "joint_limit": ({"joint_limit_rad": 0.3}, {}),
+}
+
+
+@pytest.mark.parametrize("case", list(PAIR_CASES))
 @pytest.mark.parametrize("reading", PAIR_READINGS, ids=lambda r: ",".join(f"{k}={v}" for k, v in r.items()) or "defaults")
 @pytest.mark.parametrize("modules", [8, 7])
-def test_both_planes_in_one_pass_equal_each_plane_alone(modules, reading):
+def test_both_planes_in_one_pass_equal_each_plane_alone(modules, reading, case):
     # `step` evaluates both planes together when both are enabled with as many joints and
     # slots (8 modules: 4 + 4); it must give what `step_plane` gives per plane, to the bit,
     # travelling windows with empty slots included, under every reading of the law. With
     # 7 modules (4 + 3 joints) `step` runs `step_plane` per plane.
+    snake_update, dorsal_update = PAIR_CASES[case]
     plane = PlaneConfig().model_copy(update=reading)
-    dorsal = ControllerConfig().dorsal.model_copy(update=reading)
+    dorsal = ControllerConfig().dorsal.model_copy(update={**reading, **dorsal_update})
     controller = ControllerConfig(lateral=plane, dorsal=dorsal)
-    params = controller_params(SnakeConfig(modules=modules), controller, "DS", 1.0 / 60.0, (0.02, -0.01))
+    snake = SnakeConfig(modules=modules).model_copy(update=snake_update)
+    params = controller_params(snake, controller, "DS", 1.0 / 60.0, (0.02, -0.01))
     assert (params.pair is not None) == (modules == 8)
     state = law.init_controller(params)
     lat, dor = state.lateral, state.dorsal
     rng = np.random.default_rng(8)
-    empty_seen = False
+    empty_seen = apart = clipped = False
+    births_before = (state.lateral.next_id, state.dorsal.next_id)
     for _ in range(240):
         tau = rng.normal(0.0, 2.0, modules)
         t = state.t  # the controller's clock: a sum of dt, not k / 60
@@ -231,7 +244,13 @@ def test_both_planes_in_one_pass_equal_each_plane_alone(modules, reading):
             for name in ("window_id", "amp", "amp_rate", "absition", "mode"):
                 np.testing.assert_array_equal(getattr(both, name), getattr(one, name))
         empty_seen |= bool(np.any(state.lateral.window_id < 0))
+        births = (state.lateral.next_id, state.dorsal.next_id)
+        apart |= births[0] - births_before[0] != births[1] - births_before[1]
+        births_before = births
+        clipped |= bool(np.any(np.abs(theta) == params.lateral.joint_limit))
     assert empty_seen
+    assert apart == (case == "dorsal_omega")  # windows born at different steps in the two planes
+    assert clipped == (case == "joint_limit")
 
 
 def _without_cache(st: law.PlaneState) -> law.PlaneState:

@@ -92,21 +92,32 @@ class FakeClient:
     def resetJointState(self, body, joint, angle, velocity):
         self.calls.append(("resetJointState", joint, angle, velocity))
 
+    def _body(self, body):
+        assert body == 7, f"queried body {body!r}, not the robot's (7)"
+
     def getJointStates(self, body, joints):
-        return [(0.0, 0.0, (0.0,) * 6, 0.0) for _ in joints]
+        self._body(body)
+        # joint j: q = j / 10, qdot = -j, motor torque = 2 j (reaction forces unused)
+        return [(j / 10, -float(j), (0.0,) * 6, 2.0 * j) for j in joints]
 
     def getBasePositionAndOrientation(self, body):
+        self._body(body)
         return self.positions[0], self.orientations[0]
 
     def getBaseVelocity(self, body):
+        self._body(body)
         return self.velocities[0], (0.0, 0.0, 0.0)
 
     def getLinkStates(self, body, joints, computeLinkVelocity=0, computeForwardKinematics=0):
+        """As PyBullet: velocities only when asked for; without forward kinematics, link frames
+        cached before the last reset (here: the origin)."""
+        self._body(body)
         out = []
         for j in joints:
             k = j + 1
-            pos, orn, vel = self.positions[k], self.orientations[k], self.velocities[k]
-            out.append(((0, 0, 0), (0, 0, 0, 1), (0, 0, 0), (0, 0, 0, 1), pos, orn, vel, (0, 0, 0)))
+            pos, orn = (self.positions[k], self.orientations[k]) if computeForwardKinematics else ((0, 0, 0), (0, 0, 0, 1))
+            state = ((0, 0, 0), (0, 0, 0, 1), (0, 0, 0), (0, 0, 0, 1), pos, orn)
+            out.append(state + (self.velocities[k], (0, 0, 0)) if computeLinkVelocity else state)
         return out
 
     def setJointMotorControlArray(self, body, joints, mode, **kwargs):
@@ -233,3 +244,10 @@ def test_motion_by_hand():
     assert m.centroid == pytest.approx((0.1, 0.0, (0.03 * 3 + 0.5) / 4), rel=1e-12)
     assert m.top_speed == 5.0 and m.speed_sum == 6.0
     assert m.farthest_xy == pytest.approx(0.26, rel=1e-12) and m.lowest_z == 0.03
+
+
+def test_joint_lists_and_joint_array_read_q_qdot_and_motor_torque():
+    snake = _spawn(FakeClient([(0.0, 0.0, 0.0)] * 4, [(0.0, 0.0, 0.0, 1.0)] * 4))
+    q, qd, tau = snake.joint_lists()
+    assert (q, qd, tau) == ((0.0, 0.1, 0.2), (0.0, -1.0, -2.0), (0.0, 2.0, 4.0))
+    np.testing.assert_array_equal(snake.joint_array(), [q, qd, tau])
