@@ -879,8 +879,8 @@ def batch_dominant(fig: BatchFigure, cores: int) -> str:
     return (
         f"with {cores} workers the batch took {wall:.1f} s for {ideal:.1f} s of trial work per worker; most of the "
         f"difference is worker start-up: each spawned worker imports the harness before its first trial "
-        f"({fig.worker_import_s:.2f} s in a fresh interpreter, {fig.trimesh_import_s:.2f} s of it trimesh/scipy, which "
-        f"only building a new world needs), while the 1-worker batch runs in the already-loaded parent; the parent's "
+        f"({fig.worker_import_s:.2f} s in a fresh interpreter; trimesh and scipy, {fig.trimesh_import_s:.2f} s more, are "
+        f"imported only when a world is built), while the 1-worker batch runs in the already-loaded parent; the parent's "
         f"own work (prebuild and calibration cache hits, tables) is {serial:.1f} s; each trial took "
         f"{slowdown:.2f}x its 1-worker time with {cores} running at once"
     )
@@ -1026,8 +1026,9 @@ def details(f: Figures) -> str:
     ))
     out.append(
         f"\nA fresh interpreter takes {batch.worker_import_s:.2f} s to import what a worker needs before its first trial "
-        f"({', '.join(WORKER_MODULES)}; median of 3, less a bare interpreter's start), {batch.trimesh_import_s:.2f} s of it "
-        "for trimesh and the scipy modules it pulls in. Each spawned worker pays this once (and again after every recycle).\n"
+        f"({', '.join(WORKER_MODULES)}; median of 3, less a bare interpreter's start). Trimesh and the scipy modules it "
+        f"pulls in ({batch.trimesh_import_s:.2f} s more) are not among them: they are imported only when a world is built. "
+        "Each spawned worker pays its imports once (and again after every recycle).\n"
     )
     out.append("\n## 4. Worker memory\n")
     out.append(
