@@ -344,6 +344,9 @@ class LoopFigure:
 def figure_loop(ctx: Context, plan: Plan) -> LoopFigure:
     say(f"[1] trial loop: run_trial vs raw loop, {plan.loop_s:g} s simulated, {plan.runs} runs (load {load_average():.2f})")
     fig = LoopFigure()
+    # a short trial first loads the compiled law and kinematics (numba's code cache, once per
+    # process, about 1.5 s: start-up, which figure 3 counts, not loop)
+    harness_trial(ctx, 0.1)
     timing, result = harness_trial(ctx, plan.loop_s)
     fig.harness.append(timing)
     setpoints = result.timeseries.setpoint
@@ -443,13 +446,15 @@ def figure_profile(ctx: Context, plan: Plan) -> ProfileFigure:
     physics = sum(v[2] for k, v in stats.items() if k[2] == "pybullet.stepSimulation")
     groups = {
         "physics (stepSimulation)": physics,
-        "controller (compliance.step)": _cumtime(stats, "control/compliance.py", "step"),
-        "robot state (Snake.joint_lists + Snake.motion)": _cumtime(stats, "robot/snake.py", "joint_lists")
-        + _cumtime(stats, "robot/snake.py", "motion"),
-        "motor command (Snake.command)": _cumtime(stats, "robot/snake.py", "command"),
-        "torque sensor (TorqueSensor.update)": _cumtime(stats, "robot/sensing.py", "update"),
-        "stability check (motion_problem)": _cumtime(stats, "sim/metrics.py", "motion_problem"),
-        "loop body of run_trial (logging into arrays, bookkeeping)": sum(
+        "robot reads (getJointStates, base pose and velocity)": sum(
+            v[2] for k, v in stats.items()
+            if k[2] in ("pybullet.getJointStates", "pybullet.getBasePositionAndOrientation", "pybullet.getBaseVelocity")
+        ),
+        "motor command (setJointMotorControlArray)": sum(
+            v[2] for k, v in stats.items() if k[2] == "pybullet.setJointMotorControlArray"
+        ),
+        "stability check (stability_problem)": _cumtime(stats, "sim/metrics.py", "stability_problem"),
+        "loop body of run_trial (the compiled step: kinematics, sensor, log row, law, slew; bookkeeping)": sum(
             v[2] for k, v in stats.items() if k[0].endswith("sim/trial.py") and k[2] == "run_trial"
         ),
     }

@@ -14,10 +14,10 @@ Per round, each in a freshly built identical scene (same world, snake, pose and 
 - raw: one `getJointStates` and one batched `setJointMotorControlArray` per control step, sending
   exactly the set-points and feed-forward velocities the harness sent, plus the same physics
   substeps. The physics is the harness's own: its final joint angles are compared bit for bit.
-- parts: the harness's per-step calls without the trial loop's logging, each timed
-  (`perf_counter_ns`): `Snake.joint_lists`, `Snake.motion` (the centroid and the link reductions),
-  `TorqueSensor.update`, `motion_problem`, `compliance.step`, `Snake.command`, the physics. What
-  the harness loop costs beyond these is the trial loop's own work (logging, bookkeeping).
+- parts: the trial loop's per-step calls, each timed (`process_time_ns`): the joint read, the
+  base's pose and velocity, the compiled step (`harness.sim.kernel.step`: kinematics, sensor,
+  log row, law, slew limit), the stability check, the command, the physics. What the harness
+  loop costs beyond these is the trial loop's own work (contact samples, bookkeeping).
 
 The variants run in a different order every round (A/B/A/B) so that load from other processes
 spreads over all of them; figures are medians over rounds, with the 1-minute load average.
@@ -42,16 +42,18 @@ import numpy as np
 from harness.core.seeds import TrialSeeds, trial_seeds
 from harness.config.load import load_experiment
 from harness.config.schema import ExperimentConfig
-from harness.control import compliance as law
+from harness.control.compiled import CompiledLaw
 from harness.control.build import controller_params
 from harness.robot.sensing import TorqueSensor
 from harness.sim import trial as trial_module
 from harness.sim.calibration import friction_offsets
-from harness.sim.metrics import motion_problem
+from harness.robot.kinematics import Chain
+from harness.sim import kernel
+from harness.sim.metrics import stability_problem
 from harness.core.bullet import pybullet
 from harness.sim.scene import Scene, build_scene, draw_pose, jitter_pose, lay_snake
 
-PARTS = ("joint_lists", "motion", "sensor", "stability", "controller", "command", "physics")
+PARTS = ("joints", "base", "kernel", "stability", "command", "physics")
 
 
 @dataclass
@@ -177,38 +179,55 @@ def raw_loop(setup: Setup, setpoints: np.ndarray) -> tuple[Clocks, float, np.nda
 
 
 def parts_loop(setup: Setup, steps: int) -> dict[str, int]:
-    """The harness's per-step calls (no logging), each timed; total CPU time [ns] per part."""
+    """The trial loop's per-step calls (no contact sampling, observer or progress), each timed;
+    total CPU time [ns] per part."""
     cfg, dt = setup.cfg, setup.dt
     params = controller_params(cfg.snake, cfg.controller, setup.controller, dt, setup.offsets)
-    state = law.init_controller(params)
+    compiled = CompiledLaw.of(params)
+    state = compiled.init()
+    law_f, law_i = state.floats.copy(), state.ints.copy()
     scene, repeat_rng = laid_scene(setup)
     client, snake = scene.client, scene.snake
     totals = dict.fromkeys(PARTS, 0)
     try:
-        sensor = TorqueSensor.create(cfg.snake.sensor, snake.n_joints, dt, repeat_rng)
-        sent = [0.0] * snake.n_joints
+        n = snake.n_joints
+        sensor = TorqueSensor.create(cfg.snake.sensor, n, dt, repeat_rng)
+        layout = kernel.Layout(n, law_f.size, law_i.size)
+        log_f, log_i = np.zeros((steps + 1, layout.width)), np.zeros((steps + 1, law_i.size), dtype=np.int64)
+        chain = Chain.of(cfg.snake)
+        geometry = np.zeros((4, n + 1))
+        geometry[0, :n], geometry[1, :n], geometry[2], geometry[3] = chain.joint_x, chain.lateral, chain.centre_x, chain.com_x
+        scalars = np.array([dt, cfg.snake.speed_limit_rad_s * dt, cfg.snake.joint_limit_rad, sensor.alpha])
+        estimate, no_noise, sent, rates = sensor.estimate.copy(), np.zeros(n), np.zeros(n), np.zeros(n)
         substeps = range(cfg.trial.substeps)
         step, clock = client.stepSimulation, time.process_time_ns
-        fast_steps = 0
-        for _ in range(steps):
+        robot, joints = snake.body_id, snake.joint_indices
+        fast_steps, primed, law_t = 0, 0, state.t
+        for k in range(steps):
             t0 = clock()
-            q, qd, tau_motor = snake.joint_lists()
+            q, qd, _, tau_motor = zip(*client.getJointStates(robot, joints))
             t1 = clock()
-            m = snake.motion()
+            pos, orn = client.getBasePositionAndOrientation(robot)
+            lin, ang = client.getBaseVelocity(robot)
             t2 = clock()
-            tau_ext = sensor.update(tau_motor)
+            noise = sensor.next_noise()
+            flags = primed if noise is None else primed | 2
+            out = kernel.step(
+                k, k * dt, law_t, np.array(pos + orn + lin + ang + q + qd + tau_motor), geometry, scalars, flags, sensor.bias,
+                estimate, no_noise if noise is None else noise, compiled.fp, compiled.ip, law_f, law_i, sent, rates, log_f, log_i,
+            )  # fmt: skip
+            primed = 1
+            law_t += dt
             t3 = clock()
-            fast_steps = fast_steps + 1 if m.top_speed > cfg.trial.max_link_speed_m_s else 0
-            motion_problem(q, qd, m, cfg, fast_steps * dt)
+            fast_steps = fast_steps + 1 if out[3] > cfg.trial.max_link_speed_m_s else 0
+            stability_problem(out[6], out[7], out[8], out[3], out[4], out[5], cfg, fast_steps * dt)
             t4 = clock()
-            state, theta = law.step(params, state, tau_ext)
+            snake.send(sent.tolist(), rates.tolist())
             t5 = clock()
-            sent = snake.command(theta, sent, dt)
-            t6 = clock()
             for _ in substeps:
                 step()
-            t7 = clock()
-            for name, a, b in zip(PARTS, (t0, t1, t2, t3, t4, t5, t6), (t1, t2, t3, t4, t5, t6, t7)):
+            t6 = clock()
+            for name, a, b in zip(PARTS, (t0, t1, t2, t3, t4, t5), (t1, t2, t3, t4, t5, t6)):
                 totals[name] += b - a
     finally:
         client.disconnect()
@@ -236,6 +255,9 @@ def main(argv: list[str] | None = None) -> int:
     setup = Setup(cfg, args.controller, args.pose, args.repeat, (float(offsets["lateral"]), float(offsets["dorsal"])), args.cache_dir)
     print(f"config {args.config} {' '.join(args.overrides)}: {cfg.world.type}, controller {args.controller}, {args.duration:g} s (load {load_average():.2f})", flush=True)
 
+    # a first short trial loads the compiled law and kinematics (numba's code cache, once per
+    # process: start-up, not loop)
+    harness_trial(setup, 0.1)
     first_loop, result = harness_trial(setup, args.duration)
     setpoints = result.timeseries.setpoint
     steps = len(setpoints) - 1

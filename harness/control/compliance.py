@@ -63,16 +63,14 @@ F_j > 0 when the environment pushes window j's shape toward a larger amplitude.
 
 Mode codes: 0 = NC, 1 = PDC, 2 = NDC. Filter codes: 0 NC, 1 PDC, 2 NDC, 3 DS.
 
-Cost: a step runs at every control step on a few windows and joints, where a numpy call costs
-more than the arithmetic it does (and more again inside a trial, where the physics between two
-control steps leaves the caches cold). So the per-window recurrences (steps 4-7, window births
-and deaths) run on Python floats, in the same operations and order as the array form (so the
-results are the same to the bit), and numpy is kept for the (windows, joints) products, the
-sigmoids and the wave. The weights and the wave of step 8 are what step 1 and 2 need at the next
-step (same windows, same time): the state carries them (`PlaneState.shape_t`), so each step
-evaluates the window sigmoids once. With both planes enabled on as many joints and slots (the
-robot's default) `step` runs both planes' numpy work on stacked arrays (`_PlanePair`): the same
-per-element operations and, per plane, the same matrix products, so again the same values.
+This module is the law's reference, and the law of every caller outside the trial loop. Trials
+run `compiled.py`, the same equations compiled into one call per control step (its docstring
+says how the two differ: in the last bits, held to a relative 1e-9 by a test). Here, per
+control step, the per-window recurrences (steps 4-7, window births and deaths) run on Python
+floats, numpy does the (windows, joints) products, the sigmoids and the wave, the state carries
+the weights and the wave of step 8 for the next step's steps 1-2 (`PlaneState.shape_t`), and
+with both planes enabled on as many joints and slots `step` runs both planes' numpy work on
+stacked arrays (`_PlanePair`): the same values, in about half the numpy calls.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ from harness.config.schema import ExperimentConfig
 from harness.core.atomic import read_json
 from harness.core.errors import HarnessError
 
-RECORD_VERSION = 2
+RECORD_VERSION = 3
 HASH_EXCLUDE = {
     "name": True, "controllers": True, "reference_controller": True, "video": True,
     "trial": {"poses", "repeats", "wall_time_limit_s"},

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 
 from harness.config.schema import SensorConfig
 
@@ -36,14 +37,12 @@ class TorqueSensor:
     rng: np.random.Generator
     estimate: np.ndarray  # (joints,) current tau_ext [N m]
     primed: bool = False
-    _noise: list = field(default_factory=list, repr=False)  # rows drawn, not yet used
+    _noise: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)  # rows drawn (NOISE_BLOCK, joints)
     _next: int = 0  # next row of _noise
-    _bias: list = field(default_factory=list, repr=False)  # `bias` as Python floats
-    _estimate: list = field(default_factory=list, repr=False)  # `estimate` as Python floats
 
     def __post_init__(self) -> None:
-        self._bias = np.asarray(self.bias, dtype=float).tolist()
-        self._estimate = np.asarray(self.estimate, dtype=float).tolist()
+        self.bias = np.asarray(self.bias, dtype=float)
+        self.estimate = np.asarray(self.estimate, dtype=float)
 
     @classmethod
     def create(cls, cfg: SensorConfig, n_joints: int, dt: float, rng: np.random.Generator) -> "TorqueSensor":
@@ -52,25 +51,37 @@ class TorqueSensor:
         alpha = 1.0 if tc <= 0 else 1.0 - np.exp(-dt / tc)
         return cls(noise_std=cfg.noise_std_nm, bias=bias, alpha=float(alpha), rng=rng, estimate=np.zeros(n_joints))
 
-    def update(self, tau_motor: Sequence[float]) -> np.ndarray:
-        """One reading of the motor torques (joints,) [N m] -> tau_ext (joints,) [N m], a new array.
+    def next_noise(self) -> np.ndarray | None:
+        """The next reading's noise (joints,) [N m] from the trial's generator, None without noise."""
+        if self.noise_std <= 0:
+            return None
+        if self._next == len(self._noise):
+            self._noise = self.rng.normal(0.0, self.noise_std, (NOISE_BLOCK, len(self.bias)))
+            self._next = 0
+        row = self._noise[self._next]
+        self._next += 1
+        return row
 
-        On Python floats, element by element in the order of the array form
-        `bias - (tau_motor + noise)`, then `estimate + (raw - estimate) * alpha`: the same values
-        (tests/unit/test_values_control.py), without a numpy call per operation."""
-        if self.noise_std > 0:
-            if self._next == len(self._noise):
-                self._noise = self.rng.normal(0.0, self.noise_std, (NOISE_BLOCK, len(self.bias))).tolist()
-                self._next = 0
-            noise = self._noise[self._next]
-            self._next += 1
-            raw = [b - (t + n) for b, t, n in zip(self._bias, tau_motor, noise)]
-        else:
-            raw = [b - t for b, t in zip(self._bias, tau_motor)]
-        if self.primed:
-            alpha = self.alpha
-            raw = [e + (r - e) * alpha for e, r in zip(self._estimate, raw)]
+    def update(self, tau_motor: Sequence[float]) -> np.ndarray:
+        """One reading of the motor torques (joints,) [N m] -> tau_ext (joints,) [N m], a new array
+        (`filter_reading`)."""
+        tau = np.asarray(tau_motor, dtype=float)
+        noise = self.next_noise()
+        has_noise = noise is not None
+        if noise is None:
+            noise = tau  # unused
+        estimate = np.empty_like(tau)
+        filter_reading(self.bias, tau, noise, has_noise, self.estimate, self.alpha, self.primed, estimate)
         self.primed = True
-        self._estimate = raw
-        self.estimate = np.array(raw)
-        return self.estimate
+        self.estimate = estimate
+        return estimate
+
+
+@njit(cache=True)
+def filter_reading(bias, tau_motor, noise, has_noise, estimate, alpha, primed, out):  # pragma: no cover (compiled)
+    """out = tau_ext of one reading: raw = bias - (tau_motor + noise) (bias - tau_motor without
+    noise), then, once primed, estimate + (raw - estimate) alpha (the low-pass). Element by
+    element; `out` may be `estimate`."""
+    for i in range(tau_motor.size):
+        raw = bias[i] - (tau_motor[i] + noise[i]) if has_noise else bias[i] - tau_motor[i]
+        out[i] = estimate[i] + (raw - estimate[i]) * alpha if primed else raw

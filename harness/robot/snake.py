@@ -13,12 +13,11 @@ The motor is solved inside the constraint solver, so it is stable at 240 Hz wher
 PD torque loop on these light links diverges (docs/MODEL.md, "PyBullet pitfalls"). Joint torques are read back as
 `appliedJointMotorTorque` (see `sensing.py` for the sign convention).
 
-Per control step the trial reads the joints (one `getJointStates`) and the links (one
-`getLinkStates` for all links, with velocities) and sends one command. These run at every
-control step on 16 joints, where a numpy call costs more than its arithmetic: the PyBullet
-functions are bound to the client once (a `BulletClient` attribute lookup builds a new partial
-on every call), constant command lists are built once, and the link centres are computed on
-Python floats with the same operations as the quaternion rotation they replace.
+Per control step the trial reads the joints (one `getJointStates`) and the base's pose and
+velocity, and sends one command; the links' centres and speeds come from the chain's
+kinematics (`kinematics.py`), not from `getLinkStates` (which `kinematics()` still reads, for
+checks and tools). The PyBullet functions are bound to the client once (a `BulletClient`
+attribute lookup builds a new partial on every call) and constant command lists are built once.
 """
 
 from __future__ import annotations
@@ -29,9 +28,13 @@ from pathlib import Path
 from typing import NamedTuple, Sequence
 
 import numpy as np
+from numba import njit
+
 from harness.core.bullet import pybullet
 
 from harness.config.schema import SnakeConfig
+from harness.robot.kinematics import Chain
+from harness.robot.kinematics import motion as chain_motion
 from harness.robot.urdf import link_centres
 
 
@@ -65,6 +68,10 @@ class Snake:
             "velocity_gains": [act.velocity_gain] * n,
             "offsets_x": offsets[1:, 0].tolist(),  # (N,) link centre on its frame's x axis [m]
         }
+        chain = Chain.of(self.cfg)
+        if not np.array_equal(chain.centre_x[1:], offsets[1:, 0]):
+            raise ValueError("link_offsets: not the link centres of this robot's URDF")
+        self._api["chain"] = (chain.joint_x, chain.lateral, chain.centre_x, chain.com_x)
 
     @property
     def n_joints(self) -> int:
@@ -121,42 +128,29 @@ class Snake:
             self.client.resetJointState(self.body_id, j, float(angle), 0.0)
 
     def command(self, target: Sequence[float], previous: Sequence[float], dt: float) -> list[float]:
-        """Send set-points (joints,) [rad]; returns the slew-limited set-points actually sent.
+        """Send set-points (joints,) [rad]; returns the slew-limited set-points actually sent
+        (`slew_limit`)."""
+        target = np.asarray(target, dtype=float)
+        sent, rates = np.empty_like(target), np.empty_like(target)
+        slew_limit(target, np.asarray(previous, dtype=float), self.cfg.speed_limit_rad_s * dt, self.cfg.joint_limit_rad, dt, sent, rates)
+        sent_list = sent.tolist()
+        self.send(sent_list, rates.tolist())
+        return sent_list
 
-        sent = clip(previous + clip(target - previous, -step, step), -limit, limit) on Python
-        floats, in np.clip's operations and order (maximum, then minimum; a NaN passes through)."""
-        step = self.cfg.speed_limit_rad_s * dt
-        low, limit = -step, self.cfg.joint_limit_rad
-        if isinstance(target, np.ndarray):
-            target = target.tolist()
-        if isinstance(previous, np.ndarray):
-            previous = previous.tolist()
-        sent, rates = [], []
-        for goal, before in zip(target, previous):
-            delta = goal - before
-            if delta < low:
-                delta = low
-            if delta > step:
-                delta = step
-            x = before + delta
-            if x < -limit:
-                x = -limit
-            if x > limit:
-                x = limit
-            sent.append(x)
-            rates.append((x - before) / dt)
+    def send(self, positions: list[float], velocities: list[float]) -> None:
+        """One batched position-motor command: target positions [rad] and feed-forward
+        velocities [rad/s] per joint, at the torque limit and the actuator's gains."""
         api = self._api
         api["send"](
             self.body_id,
             self.joint_indices,
             pybullet.POSITION_CONTROL,
-            targetPositions=sent,
-            targetVelocities=rates,
+            targetPositions=positions,
+            targetVelocities=velocities,
             forces=api["forces"],
             positionGains=api["position_gains"],
             velocityGains=api["velocity_gains"],
         )
-        return sent
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q [rad], qdot [rad/s], motor torque [N m]), each (joints,): the rows of `joint_array`."""
@@ -217,37 +211,39 @@ class Snake:
             speeds.append(sqrt(vx * vx + vy * vy + vz * vz))
         return centres, speeds
 
-    def motion(self) -> "Motion":
-        """What the trial needs of the links at every control step, from one query on Python
-        floats: `kinematics` reduced to the centroid (its centres' mean), the fastest link,
-        the link centre farthest from the world's z axis and the lowest one."""
+    def motion(self, q: Sequence[float], qd: Sequence[float]) -> "Motion":
+        """What the trial needs of the links at every control step: the centroid (the mean of
+        the link centres), the fastest link, the link centre farthest from the world's z axis
+        and the lowest one, from the base's pose and velocity (two queries) and the joints'
+        q [rad], qd [rad/s] (as read by `joint_lists`), by the chain's kinematics
+        (`harness.robot.kinematics`; the same as `kinematics` to rounding)."""
         api, body = self._api, self.body_id
-        (sx, sy, sz), _ = api["base_pose"](body)  # the base is reported at its centre (offset 0)
-        (vx, vy, vz), _ = api["base_velocity"](body)
-        states = api["link_states"](body, self.joint_indices, computeLinkVelocity=1, computeForwardKinematics=1)
-        sqrt = math.sqrt
-        speeds = [sqrt(vx * vx + vy * vy + vz * vz)]
-        farthest, lowest = sx * sx + sy * sy, sz
-        for ox, state in zip(api["offsets_x"], states):
-            # the centre as in `_link_centres_and_speeds`; the centroid summed in np.mean's
-            # order (rows in order, then divided by n); max and min as over the lists
-            px, py, pz = state[4]
-            a0, a1, a2, w = state[5]
-            t1 = 2.0 * (a2 * ox)
-            t2 = 2.0 * (0.0 - a1 * ox)
-            x, y, z = px + (ox + (a1 * t2 - a2 * t1)), py + (w * t1 - a0 * t2), pz + (w * t2 + a0 * t1)
-            sx += x
-            sy += y
-            sz += z
-            r = x * x + y * y
-            if r > farthest:
-                farthest = r
-            if z < lowest:
-                lowest = z
-            vx, vy, vz = state[6]
-            speeds.append(sqrt(vx * vx + vy * vy + vz * vz))
-        n = len(states) + 1
-        return Motion((sx / n, sy / n, sz / n), max(speeds), sqrt(farthest), lowest, math.fsum(speeds))
+        pos, orn = api["base_pose"](body)
+        lin, ang = api["base_velocity"](body)
+        x, y, z, top, farthest, lowest, total = chain_motion(np.array(pos + orn + lin + ang + tuple(q) + tuple(qd)), *api["chain"])
+        return Motion((x, y, z), top, farthest, lowest, total)
+
+
+@njit(cache=True)
+def slew_limit(target, previous, step, limit, dt, sent, rates):  # pragma: no cover (compiled)
+    """sent = clip(previous + clip(target - previous, -step, step), -limit, limit) and rates =
+    (sent - previous) / dt, element by element, in np.clip's operations and order (maximum,
+    then minimum; a NaN passes through). step = speed limit x dt [rad], limit the joint range [rad]."""
+    low = -step
+    for i in range(target.size):
+        before = previous[i]
+        delta = target[i] - before
+        if delta < low:
+            delta = low
+        if delta > step:
+            delta = step
+        x = before + delta
+        if x < -limit:
+            x = -limit
+        if x > limit:
+            x = limit
+        sent[i] = x
+        rates[i] = (x - before) / dt
 
 
 class Motion(NamedTuple):

@@ -47,6 +47,16 @@ def link_centres(cfg: SnakeConfig) -> list[float]:
     return [-lengths[0] / 2] + [length / 2 for length in lengths[1:]]
 
 
+def joint_offsets(cfg: SnakeConfig) -> list[float]:
+    """x of joint k in link k's frame [m]: 0 for the head joint, one module for the others."""
+    return [0.0] + [cfg.module_length_m] * (cfg.modules - 1)
+
+
+def urdf_number(x: float) -> float:
+    """x as the URDF writes lengths (6 decimals): the value PyBullet builds the robot from."""
+    return float(f"{x:.6f}")
+
+
 def _cylinder_inertia(mass: float, radius: float, length: float) -> tuple[float, float, float]:
     """(Ixx, Iyy, Izz) of a solid cylinder whose axis is x [kg m^2]."""
     axial = mass * radius**2 / 2
@@ -86,9 +96,8 @@ def snake_urdf(cfg: SnakeConfig) -> str:
             f'<material name="{material}"/></visual>'
             f"{_collision(cfg, length, centre)}</link>"
         )
-    for k in range(cfg.modules):
+    for k, x in enumerate(joint_offsets(cfg)):
         axis = "0 0 1" if k % 2 == 0 else "0 1 0"
-        x = 0.0 if k == 0 else cfg.module_length_m
         parts.append(
             f'<joint name="joint_{k}" type="revolute"><parent link="link_{k}"/><child link="link_{k + 1}"/>'
             f'<origin xyz="{x:.6f} 0 0"/><axis xyz="{axis}"/>'

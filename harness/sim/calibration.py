@@ -28,7 +28,7 @@ from harness.sim.trial import run_trial
 
 log = logging.getLogger(__name__)
 
-CALIBRATION_VERSION = 1
+CALIBRATION_VERSION = 2
 _IGNORED_PLANE_FIELDS = {
     "absition_thresholds_rad_s", "friction_offset_rad", "absition_scope", "directional_sense", "mode_nominal",
 }  # fmt: skip

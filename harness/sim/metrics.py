@@ -16,7 +16,6 @@ from harness.config.schema import ExperimentConfig, PlaneConfig
 from harness.control import windows as win
 from harness.control.build import joint_planes
 from harness.core.names import MODE_NAMES, PLANES
-from harness.robot.snake import Motion
 from harness.sim.timeseries import TrialSeries
 
 PYBULLET_JOINT_SPEED_CLAMP = 100.0
@@ -70,19 +69,6 @@ def check_stability(
         float(centres[:, 2].min()),
         cfg,
         fast_for_s,
-    )
-
-
-def motion_problem(
-    q: Sequence[float], qd: Sequence[float], motion: Motion, cfg: ExperimentConfig, fast_for_s: float = 0.0
-) -> str | None:
-    """`stability_problem` of the joint angles and speeds (Python floats) and the links' `Motion`:
-    what the trial loop checks at every step, the same verdict as `check_stability` on the arrays."""
-    c = motion.centroid
-    # a NaN or an infinity anywhere makes the sum not finite (`max` may skip a NaN)
-    total = motion.speed_sum + c[0] + c[1] + c[2] + sum(q) + sum(qd)
-    return stability_problem(
-        max(map(abs, q)), max(map(abs, qd)), total, motion.top_speed, motion.farthest_xy, motion.lowest_z, cfg, fast_for_s
     )
 
 

@@ -1,9 +1,12 @@
 """One trial: build the scene, settle the robot, run the controller, log, score.
 
 The loop per control step (period dt = 1 / control_rate, `substeps` physics steps each):
-read joints and links -> tau_ext (sensor) -> log -> stability check -> observer (video) ->
-controller step -> command -> physics substeps. Logs are a preallocated `TrialSeries` at the
-control rate.
+read the joints and the base -> the compiled step (`harness.sim.kernel`: the links' motion by
+the chain's kinematics, tau_ext from the sensor, the log row, the controller's step, the
+slew-limited command) -> stability check -> observer (video) -> command -> physics substeps.
+The controller's step runs before the check (it only computes; a failed step's command is
+never sent) and the observer sees the state before it. Logs are preallocated rows at the
+control rate, turned into a `TrialSeries` at the end.
 
 Every `CONTACT_SAMPLE_EVERY` control steps the log also reads the robot's contacts from the last
 physics step, with one `getContactPoints(bodyA=robot)`: the links touching the ground, the links
@@ -29,11 +32,14 @@ import numpy as np
 from harness.config.schema import ExperimentConfig
 from harness.control import compliance as law
 from harness.control.build import controller_params
+from harness.control.compiled import CompiledLaw
 from harness.core.names import EMPTY_SLOT
 from harness.core.seeds import TrialSeeds
+from harness.robot.kinematics import Chain
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
-from harness.sim.metrics import motion_problem, read_contacts, score
+from harness.sim import kernel
+from harness.sim.metrics import read_contacts, score, stability_problem
 from harness.sim.scene import Scene, build_scene, lay_snake, start_pose
 from harness.sim.timeseries import TrialSeries
 from harness.worlds.kind import kind_of
@@ -155,85 +161,114 @@ def _control_loop(
 ) -> tuple[str, str | None, TrialSeries]:
     """(status, reason, time series up to the last logged step)."""
     client, snake = scene.client, scene.snake
-    state = law.init_controller(params)
+    n = snake.n_joints
+    compiled = CompiledLaw.of(params)
+    law_state = compiled.init()
+    law_f, law_i = law_state.floats.copy(), law_state.ints.copy()
     steps = int(round(duration / dt))
-    ts = TrialSeries.allocate(steps + 1, snake.n_joints, params.lateral.slots, params.dorsal.slots)
+    layout = kernel.Layout(n, law_f.size, law_i.size)
+    log_f = np.zeros((steps + 1, layout.width))
+    log_i = np.zeros((steps + 1, layout.law_ints), dtype=np.int64)
+    ts = TrialSeries.allocate(steps + 1, n, params.lateral.slots, params.dorsal.slots)
     moving = kind_of(cfg.world).moving_obstacles(cfg.world)
     substeps, speed_limit = range(cfg.trial.substeps), cfg.trial.max_link_speed_m_s
     limit = cfg.trial.wall_time_limit_s
     progress_every = max(1, int(round(1.0 / dt)))
     status, reason = "ok", None
+    chain = Chain.of(cfg.snake)
+    geometry = np.zeros((4, n + 1))
+    geometry[0, :n], geometry[1, :n], geometry[2], geometry[3] = chain.joint_x, chain.lateral, chain.centre_x, chain.com_x
+    scalars = np.array([dt, cfg.snake.speed_limit_rad_s * dt, cfg.snake.joint_limit_rad, sensor.alpha])
+    bias, estimate, no_noise = sensor.bias, sensor.estimate.copy(), np.zeros(n)
+    sent_now, rates = np.array(sent, dtype=float), np.zeros(n)
     # bound once: a BulletClient attribute lookup builds a partial, a dataclass field is a lookup
     contact_points, step_simulation = client.getContactPoints, client.stepSimulation
-    robot, ground = snake.body_id, scene.world.ground_id
-    joint_lists, motion, command, update = snake.joint_lists, snake.motion, snake.command, sensor.update
-    log_t, log_centroid, log_q, log_tau_ext = ts.t, ts.centroid, ts.q, ts.tau_ext
-    log_tau_motor, log_setpoint, log_speed = ts.tau_motor, ts.setpoint, ts.max_link_speed
-    lat, dor = ts.lateral, ts.dorsal
+    read_joints, base_pose, base_velocity = client.getJointStates, client.getBasePositionAndOrientation, client.getBaseVelocity
+    robot, joints, ground = snake.body_id, snake.joint_indices, scene.world.ground_id
+    send, next_noise, compiled_step = snake.send, sensor.next_noise, kernel.step
+    law_fp, law_ip = compiled.fp, compiled.ip
+    width = compiled.slot_width
     clock = time.perf_counter
+    primed = 1 if sensor.primed else 0
+    law_t = law_state.t
     start_centroid = None
     fast_steps = 0
     k = 0
     for k in range(steps + 1):
         t = k * dt
-        q, qd, tau_motor = joint_lists()
-        m = motion()
-        tau_ext = update(tau_motor)
-        centroid = m.centroid
+        q, qd, _, tau_motor = zip(*read_joints(robot, joints))
+        pos, orn = base_pose(robot)
+        lin, ang = base_velocity(robot)
+        noise = next_noise()
+        flags = primed if noise is None else primed | 2
+        cx, cy, cz, top_speed, farthest, lowest, q_max, qd_max, total = compiled_step(
+            k, t, law_t, np.array(pos + orn + lin + ang + q + qd + tau_motor), geometry, scalars, flags, bias, estimate,
+            no_noise if noise is None else noise, law_fp, law_ip, law_f, law_i, sent_now, rates, log_f, log_i,
+        )  # fmt: skip
+        primed = 1
+        law_t += dt
         if start_centroid is None:
-            start_centroid = centroid
-        log_t[k] = t
-        log_centroid[k] = centroid
-        log_q[k] = q
-        log_tau_ext[k] = tau_ext
-        log_tau_motor[k] = tau_motor
-        log_setpoint[k] = sent
+            start_centroid = (cx, cy)
         if k % CONTACT_SAMPLE_EVERY == 0:
             n_ground, n_obstacle, pairs = read_contacts(contact_points(bodyA=robot), robot, ground)
             ts.ground_contacts[k] = n_ground
             ts.obstacle_contacts[k] = n_obstacle
             for link, bits in pairs.items():
                 ts.self_contacts[k, link] = bits
-        top_speed = m.top_speed
-        log_speed[k] = top_speed
-        ps = state.lateral
-        lat.amp[k], lat.amp_rate[k], lat.absition[k], lat.mode[k], lat.window_id[k] = (
-            ps.amp, ps.amp_rate, ps.absition, ps.mode, ps.window_id
-        )  # empty slots' modes are marked -1 after the loop
-        ps = state.dorsal
-        dor.amp[k], dor.amp_rate[k], dor.absition[k], dor.mode[k], dor.window_id[k] = (
-            ps.amp, ps.amp_rate, ps.absition, ps.mode, ps.window_id
-        )
         fast_steps = fast_steps + 1 if top_speed > speed_limit else 0
-        problem = motion_problem(q, qd, m, cfg, fast_steps * dt)
+        problem = stability_problem(q_max, qd_max, total, top_speed, farthest, lowest, cfg, fast_steps * dt)
         if problem is None and clock() - wall0 > limit:
             problem = f"time limit: wall clock beyond trial.wall_time_limit_s = {limit} s"
         if problem is not None:
             status, reason = "failed", f"at t = {t:.2f} s: {problem}"
             break
         if observer is not None and observer.due(t):
-            displacement = math.hypot(centroid[0] - start_centroid[0], centroid[1] - start_centroid[1])
+            displacement = math.hypot(cx - start_centroid[0], cy - start_centroid[1])
+            ints = log_i[k].reshape(law_i.shape)  # the law's state before this step
             observer.capture(
                 StepView(
-                    t, snake, np.array(centroid), displacement, _slot_modes(state.lateral), _slot_modes(state.dorsal),
-                    scene.world.obstacle_ids, moving,
+                    t, snake, np.array((cx, cy, cz)), displacement, _slot_modes(ints[0], width, compiled.slots[0]),
+                    _slot_modes(ints[1], width, compiled.slots[1]), scene.world.obstacle_ids, moving,
                 )
             )  # fmt: skip
         if progress is not None and k % progress_every == 0:
             progress(t, duration)
         if k == steps:
             break
-        state, theta = law.step(params, state, tau_ext)
-        sent = command(theta, sent, dt)
+        send(sent_now.tolist(), rates.tolist())
         for _ in substeps:
             step_simulation()
-    ts = ts.truncated(k + 1)
+    ts = _fill(ts, log_f, log_i, layout, law_f.shape, law_i.shape, width, compiled.slots).truncated(k + 1)
     for series in (ts.lateral, ts.dorsal):
         series.mode[series.window_id < 0] = EMPTY_SLOT
     return status, reason, ts
 
 
-def _slot_modes(plane: law.PlaneState) -> np.ndarray:
-    """Mode code per window slot, EMPTY_SLOT where no window is."""
-    return np.where(plane.window_id >= 0, plane.mode, EMPTY_SLOT).astype(np.int8)
+def _fill(
+    ts: TrialSeries, log_f: np.ndarray, log_i: np.ndarray, layout: kernel.Layout,
+    law_f_shape: tuple[int, int], law_i_shape: tuple[int, int], width: int, slots: tuple[int, int],
+) -> TrialSeries:  # fmt: skip
+    """The time series from the kernel's log rows (`harness.sim.kernel`)."""
+    rows = len(log_f)
+    ts.t[:] = log_f[:, 0]
+    ts.centroid[:] = log_f[:, 1:4]
+    ts.max_link_speed[:] = log_f[:, 4]
+    ts.q[:] = log_f[:, layout.q]
+    ts.tau_ext[:] = log_f[:, layout.tau_ext]
+    ts.tau_motor[:] = log_f[:, layout.tau_motor]
+    ts.setpoint[:] = log_f[:, layout.setpoint]
+    law_f = log_f[:, layout.law].reshape((rows, *law_f_shape))
+    law_i = log_i.reshape((rows, *law_i_shape))
+    for p, plane in enumerate((ts.lateral, ts.dorsal)):
+        s = slots[p]
+        plane.amp[:] = law_f[:, p, :s]
+        plane.amp_rate[:] = law_f[:, p, width : width + s]
+        plane.absition[:] = law_f[:, p, 2 * width : 2 * width + s]
+        plane.window_id[:] = law_i[:, p, :s]
+        plane.mode[:] = law_i[:, p, width : width + s]
+    return ts
 
+
+def _slot_modes(ints: np.ndarray, width: int, slots: int) -> np.ndarray:
+    """Mode code per window slot of one plane's row of `LawState.ints`, EMPTY_SLOT where no window is."""
+    return np.where(ints[:slots] >= 0, ints[width : width + slots], EMPTY_SLOT).astype(np.int8)

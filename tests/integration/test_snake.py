@@ -16,6 +16,7 @@ import pytest
 
 from harness.core.seeds import trial_seeds
 from harness.config.schema import ExperimentConfig, SensorConfig, SkinConfig, SnakeConfig
+from harness.robot.kinematics import Chain, points
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
 from harness.robot.urdf import write_snake_urdf
@@ -300,6 +301,47 @@ def test_zero_motion_in_free_space_reads_zero(clients, tmp_path):
 
 
 # ---------------------------------------------------------------- flat-ground locomotion ---
+def assert_motion_is_link_states(snake: Snake, q, qd) -> None:
+    """The chain's kinematics against PyBullet's getLinkStates: centres of mass and their speeds
+    to rounding; the link centres to 1e-6 m, because PyBullet reports link frames in single
+    precision (a link frame at y = 0.2 comes out at 0.20000000298)."""
+    client, body = snake.client, snake.body_id
+    pos, orn = client.getBasePositionAndOrientation(body)
+    lin, ang = client.getBaseVelocity(body)
+    chain = Chain.of(snake.cfg)
+    n = snake.n_joints + 1
+    centres, coms, speeds = np.empty((n, 3)), np.empty((n, 3)), np.empty(n)
+    state = np.array(pos + orn + lin + ang + tuple(q) + tuple(qd))
+    points(state, chain.joint_x, chain.lateral, chain.centre_x, chain.com_x, centres, coms, speeds)
+    links = client.getLinkStates(body, snake.joint_indices, computeLinkVelocity=1, computeForwardKinematics=1)
+    np.testing.assert_allclose(coms, [pos] + [s[0] for s in links], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(speeds, [math.hypot(*lin)] + [math.hypot(*s[6]) for s in links], rtol=1e-9, atol=1e-12)
+    bullet_centres, bullet_speeds = snake.kinematics()
+    np.testing.assert_allclose(centres, bullet_centres, rtol=0, atol=1e-6)
+    m = snake.motion(q, qd)
+    np.testing.assert_allclose(m.centroid, centres.mean(axis=0), rtol=0, atol=1e-12)
+    assert (m.top_speed, m.speed_sum) == pytest.approx((speeds.max(), speeds.sum()), rel=1e-12)
+    assert m.lowest_z == pytest.approx(centres[:, 2].min(), rel=0, abs=1e-12)
+    assert m.farthest_xy == pytest.approx(math.sqrt((centres[:, :2] ** 2).sum(axis=1).max()), rel=1e-12)
+    np.testing.assert_allclose(speeds, bullet_speeds, rtol=1e-9, atol=1e-12)
+
+
+def test_motion_is_pybullets_link_states_in_random_states(clients, tmp_path):
+    # random joint angles and rates, base pose and velocity set by reset (no physics step)
+    cfg = SnakeConfig()
+    client = clients()
+    snake = spawn(client, cfg, tmp_path)
+    rng = np.random.default_rng(5)
+    for _ in range(25):
+        orn = rng.normal(size=4)
+        client.resetBasePositionAndOrientation(snake.body_id, rng.normal(0.0, 2.0, 3).tolist(), (orn / np.linalg.norm(orn)).tolist())
+        client.resetBaseVelocity(snake.body_id, rng.normal(0.0, 1.0, 3).tolist(), rng.normal(0.0, 3.0, 3).tolist())
+        for j in snake.joint_indices:
+            client.resetJointState(snake.body_id, j, float(rng.uniform(-1.5, 1.5)), float(rng.normal(0.0, 3.0)))
+        q, qd, _ = snake.joint_lists()
+        assert_motion_is_link_states(snake, q, qd)
+
+
 def flat_ground_run(tmp_path: Path, along_ratio: float, heading: float = 0.0, seconds: float = 20.0) -> dict:
     """Fixed-amplitude lateral serpenoid (no compliance) on flat ground, friction 1.0.
 
@@ -327,11 +369,7 @@ def flat_ground_run(tmp_path: Path, along_ratio: float, heading: float = 0.0, se
                 q, qd, _ = snake.joint_state()
                 centres, speeds = snake.kinematics()
                 assert check_stability(q, qd, centres, speeds, ExperimentConfig()) is None
-                # the trial loop's one-pass reduction gives the arrays' values to the bit
-                m = snake.motion()
-                assert m.centroid == tuple(centres.mean(axis=0).tolist())
-                assert (m.top_speed, m.lowest_z) == (float(speeds.max()), float(centres[:, 2].min()))
-                assert m.farthest_xy == math.sqrt(float((centres[:, :2] ** 2).sum(axis=1).max()))
+                assert_motion_is_link_states(snake, q, qd)  # while it moves on the ground
         moved = snake.centroid() - start
     finally:
         client.disconnect()

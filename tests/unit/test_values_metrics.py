@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 
 from harness.config.schema import ExperimentConfig
-from harness.robot.snake import Motion
-from harness.sim.metrics import JOINT_SPEED_FAILURE, check_stability, mode_statistics, motion_problem, score, stability_problem
+from harness.sim.metrics import JOINT_SPEED_FAILURE, check_stability, mode_statistics, score, stability_problem
 from harness.sim.timeseries import TrialSeries
 
 REL = 1e-12
@@ -374,53 +373,10 @@ def test_the_scalar_check_is_the_array_check_on_the_arrays_reductions():
     assert len(reasons) >= 4  # several rules were reached
 
 
-def _motion_of(centres: np.ndarray, speeds: np.ndarray) -> Motion:
-    xy = centres[:, :2]
-    return Motion(
-        tuple(centres.mean(axis=0).tolist()), max(speeds.tolist()), max(math.hypot(x, y) for x, y in xy),
-        min(centres[:, 2].tolist()), math.fsum(speeds.tolist()),
-    )  # fmt: skip
-
-
-def test_the_loops_check_is_the_array_check():
-    cfg = ExperimentConfig()
-    rng = np.random.default_rng(5)
-    reasons = set()
-    for _ in range(400):
-        q, qd = rng.normal(0.0, 1.0, 4), rng.normal(0.0, 40.0, 4)
-        centres, speeds = rng.normal(0.0, 4.0, (5, 3)), np.abs(rng.normal(0.0, 2.0, 5))
-        fast = float(rng.uniform(0.0, 1.0))
-        arrays = check_stability(q, qd, centres, speeds, cfg, fast)
-        assert motion_problem(tuple(q.tolist()), tuple(qd.tolist()), _motion_of(centres, speeds), cfg, fast) == arrays
-        reasons.add(None if arrays is None else arrays.split(" ")[0])
-    assert len(reasons) >= 4
-
-
-@pytest.mark.parametrize("joint", range(4))
-@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
-@pytest.mark.parametrize("which", ["q", "qd"])
-def test_the_loops_check_sees_a_bad_joint_value_anywhere(joint, bad, which):
-    # Python's max skips a NaN after the first element: the sum catches it
-    q, qd, centres, speeds = _stable_state()
-    values = {"q": list(q[:4]), "qd": list(qd[:4])}
-    values[which][joint] = bad
-    got = motion_problem(tuple(values["q"]), tuple(values["qd"]), _motion_of(centres, speeds), ExperimentConfig())
-    assert got == "NaN in the robot's state"
-
-
-@pytest.mark.parametrize("where", ["x", "y", "z", "speeds"])
-def test_the_loops_check_sees_a_bad_centroid_coordinate_or_speed(where):
-    q, qd, centres, speeds = _stable_state()
-    m = _motion_of(centres, speeds)
-    bad = {"x": m._replace(centroid=(math.nan, 0.0, 0.0)), "y": m._replace(centroid=(0.0, math.nan, 0.0)),
-           "z": m._replace(centroid=(0.0, 0.0, math.inf)), "speeds": m._replace(speed_sum=math.nan)}[where]
-    assert motion_problem(tuple(q), tuple(qd), bad, ExperimentConfig()) == "NaN in the robot's state"
-
-
 def test_a_fast_link_without_a_duration_is_not_yet_launched():
     # fast_for_s defaults to 0: one fast step is a contact impulse, not a launch
     cfg = ExperimentConfig()
     q, qd, centres, speeds = _stable_state()
     speeds[2] = 1.5 * cfg.trial.max_link_speed_m_s
-    assert motion_problem(tuple(q), tuple(qd), _motion_of(centres, speeds), cfg) is None
+    assert check_stability(q, qd, centres, speeds, cfg) is None
     assert stability_problem(0.0, 0.0, 0.0, float(speeds[2]), 0.0, 0.0, cfg) is None

@@ -146,8 +146,8 @@ def test_hash_value_is_stable():
     # Pinned: a refactor that changes the hash of an unchanged config makes every finished trial
     # of every results folder run again. Change this literal only with RECORD_VERSION or a
     # result-affecting config change.
-    assert RECORD_VERSION == 2
-    assert config_hash(ExperimentConfig(), SPEC) == "0af366f339f6beec"
+    assert RECORD_VERSION == 3
+    assert config_hash(ExperimentConfig(), SPEC) == "476c5cf8e2ad506a"
 
 
 def _write_trial(folder, record):

@@ -14,7 +14,9 @@ import pytest
 from harness.config.schema import SnakeConfig
 from harness.core.bullet import pybullet
 from harness.robot.snake import Snake, _cross, _rotate, heading_quaternion
-from harness.robot.urdf import link_centres, link_lengths, link_masses
+from harness.robot.kinematics import Chain
+from harness.robot.kinematics import motion as chain_motion
+from harness.robot.urdf import link_centres, link_lengths, link_masses, urdf_number
 
 # 3 modules of 0.1 m and 0.2 kg, caps of 0.07 m and 0.03 kg: end links 0.05 + 0.07 = 0.12 m and
 # 0.1 + 0.03 = 0.13 kg, inner links one module.
@@ -218,32 +220,144 @@ def _random_unit_quaternions(rng: np.random.Generator, n: int) -> list:
     return (q / np.linalg.norm(q, axis=1, keepdims=True)).tolist()
 
 
-def test_motion_is_kinematics_reduced_to_the_bit():
-    # random link frames and velocities: the one-pass reductions equal the array forms exactly
-    rng = np.random.default_rng(8)
-    for _ in range(50):
-        positions = rng.normal(0.0, 3.0, (4, 3))
-        velocities = rng.normal(0.0, 1.0, (4, 3))
-        snake = _spawn(FakeClient(positions, _random_unit_quaternions(rng, 4), velocities))
-        centres, speeds = snake.kinematics()
-        m = snake.motion()
-        assert np.array(m.centroid).tobytes() == centres.mean(axis=0).tobytes()
-        assert m.top_speed == speeds.max()
-        assert m.farthest_xy == math.sqrt(float((centres[:, :2] ** 2).sum(axis=1).max()))
-        assert m.lowest_z == centres[:, 2].min()
-        assert m.speed_sum == math.fsum(speeds.tolist())
+def _chain_motion(cfg, base, orn, lin, ang, q, qd):
+    return chain_motion(np.array(tuple(base) + tuple(orn) + tuple(lin) + tuple(ang) + tuple(q) + tuple(qd)), *_chain(cfg))
 
 
-def test_motion_by_hand():
-    # straight along +x from the origin, no rotation: centres x = -0.06 (base), 0.05, 0.15, 0.26
-    # (offsets 0, 0.05, 0.05, 0.06 on frames at 0, 0, 0.1, 0.2); the tail link rises to z = 0.5
-    positions = [(-0.06, 0.0, 0.03), (0.0, 0.0, 0.03), (0.1, 0.0, 0.03), (0.2, 0.0, 0.5)]
-    velocities = [(0.0, 0.0, 0.0), (3.0, 4.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, -1.0)]
-    snake = _spawn(FakeClient(positions, [(0.0, 0.0, 0.0, 1.0)] * 4, velocities))
-    m = snake.motion()
-    assert m.centroid == pytest.approx((0.1, 0.0, (0.03 * 3 + 0.5) / 4), rel=1e-12)
-    assert m.top_speed == 5.0 and m.speed_sum == 6.0
-    assert m.farthest_xy == pytest.approx(0.26, rel=1e-12) and m.lowest_z == 0.03
+def _chain(cfg):
+    chain = Chain.of(cfg)
+    return chain.joint_x, chain.lateral, chain.centre_x, chain.com_x
+
+
+def test_chain_geometry_is_the_urdf():
+    chain = Chain.of(CFG)
+    np.testing.assert_array_equal(chain.joint_x, [0.0, 0.1, 0.1])
+    np.testing.assert_array_equal(chain.lateral, [True, False, True])
+    np.testing.assert_allclose(chain.centre_x, [0.0, 0.05, 0.05, 0.06], rtol=1e-15)
+    np.testing.assert_allclose(chain.com_x, [-0.06, 0.05, 0.05, 0.06], rtol=1e-15)
+    assert urdf_number(1.0 / 3.0) == 0.333333
+
+
+REST = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+
+def test_chain_motion_by_hand_straight():
+    # base centre of mass at x = 0 (link_0's centre, -0.06 on its frame): link_0's frame at
+    # x = 0.06, link centres at 0.11, 0.21, 0.32 (offsets 0.05, 0.05, 0.06 on frames at 0.06,
+    # 0.16, 0.26)
+    m = _chain_motion(CFG, (0.0, 0.0, 0.03), (0.0, 0.0, 0.0, 1.0), *REST, (0.0,) * 3, (0.0,) * 3)
+    assert m[:3] == pytest.approx((0.16, 0.0, 0.03), rel=1e-12)
+    assert m[3] == 0.0 and m[6] == 0.0
+    assert m[4] == pytest.approx(0.32, rel=1e-12) and m[5] == pytest.approx(0.03, rel=1e-12)
+
+
+def test_chain_motion_by_hand_bent():
+    # joint 0 (lateral, about z) at +90 degrees: the links behind it point along +y from x = 0.06
+    m = _chain_motion(CFG, (0.0, 0.0, 0.03), (0.0, 0.0, 0.0, 1.0), *REST, (math.pi / 2, 0.0, 0.0), (0.0,) * 3)
+    assert m[:3] == pytest.approx((0.045, (0.05 + 0.15 + 0.26) / 4, 0.03), rel=1e-12)
+    assert m[4] == pytest.approx(math.hypot(0.06, 0.26), rel=1e-12)
+    # joint 1 (dorsal, about y) at +90 degrees: the links behind it point down from x = 0.16
+    m = _chain_motion(CFG, (0.0, 0.0, 0.03), (0.0, 0.0, 0.0, 1.0), *REST, (0.0, math.pi / 2, 0.0), (0.0,) * 3)
+    assert m[5] == pytest.approx(0.03 - 0.16, rel=1e-12)
+    assert m[:3] == pytest.approx(((0.0 + 0.11 + 0.16 + 0.16) / 4, 0.0, (0.03 * 2 - 0.02 - 0.13) / 4), abs=1e-15)
+    # a yawed base (heading 90 degrees) turns the straight robot onto +y
+    m = _chain_motion(CFG, (1.0, 2.0, 0.03), YAW_90, *REST, (0.0,) * 3, (0.0,) * 3)
+    assert m[:3] == pytest.approx((1.0, 2.16, 0.03), rel=1e-12)
+
+
+def test_chain_motion_speeds_by_hand():
+    straight = ((0.0, 0.0, 0.03), (0.0, 0.0, 0.0, 1.0))
+    # joint 0 turning at 2 rad/s: the links behind it swing about x = 0.06, centres of mass at
+    # 0.05, 0.15, 0.26 from it
+    m = _chain_motion(CFG, *straight, *REST, (0.0,) * 3, (2.0, 0.0, 0.0))
+    assert m[3] == pytest.approx(0.52, rel=1e-12) and m[6] == pytest.approx(0.1 + 0.3 + 0.52, rel=1e-12)
+    # the base translating: every link at its speed
+    m = _chain_motion(CFG, *straight, (0.6, 0.8, 0.0), (0.0, 0.0, 0.0), (0.3, -0.2, 0.1), (0.0,) * 3)
+    assert m[3] == pytest.approx(1.0, rel=1e-12) and m[6] == pytest.approx(4.0, rel=1e-12)
+    # the base turning about its centre of mass at 1 rad/s: speeds are the distances 0.11, 0.21, 0.32
+    m = _chain_motion(CFG, *straight, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.0,) * 3, (0.0,) * 3)
+    assert m[3] == pytest.approx(0.32, rel=1e-12) and m[6] == pytest.approx(0.64, rel=1e-12)
+
+
+def _quat_matrix(q):
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])  # fmt: skip
+
+
+def _axis_matrix(axis, angle):
+    c, s = math.cos(angle), math.sin(angle)
+    if axis == "z":
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _transform(rotation, origin):
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = rotation, origin
+    return out
+
+
+def _points(cfg, base, rotation, q):
+    """Link centres and centres of mass (N + 1, 3) from 4x4 transforms of the URDF's joints."""
+    centres, coms = link_centres(cfg), [urdf_number(c) for c in link_centres(cfg)]
+    frame = _transform(rotation, base) @ _transform(np.eye(3), (-coms[0], 0.0, 0.0))  # link_0's frame
+    out_centres, out_coms = [np.array(base)], [np.array(base)]
+    for k, x in enumerate([0.0] + [cfg.module_length_m] * (cfg.modules - 1)):
+        frame = frame @ _transform(_axis_matrix("z" if k % 2 == 0 else "y", q[k]), (x, 0.0, 0.0))
+        out_centres.append((frame @ [centres[k + 1], 0.0, 0.0, 1.0])[:3])
+        out_coms.append((frame @ [coms[k + 1], 0.0, 0.0, 1.0])[:3])
+    return np.array(out_centres), np.array(out_coms)
+
+
+def test_chain_motion_against_transforms_and_finite_differences():
+    # an independent formulation: 4x4 transforms for the centres, central differences in time
+    # (the base moving at v, turning at w, the joints at qd) for the centre-of-mass speeds
+    cfg = SnakeConfig(modules=6)
+    rng = np.random.default_rng(21)
+    h = 1e-6
+    for _ in range(20):
+        base, v, w = rng.normal(0.0, 1.0, 3), rng.normal(0.0, 1.0, 3), rng.normal(0.0, 2.0, 3)
+        orn = rng.normal(size=4)
+        orn /= np.linalg.norm(orn)
+        q, qd = rng.uniform(-1.5, 1.5, cfg.modules), rng.normal(0.0, 2.0, cfg.modules)
+        rotation = _quat_matrix(orn)
+        centres, _ = _points(cfg, base, rotation, q)
+
+        def coms_at(dt):
+            theta = np.linalg.norm(w) * dt
+            turn = _axis_angle(w / np.linalg.norm(w), theta)
+            return _points(cfg, base + v * dt, turn @ rotation, q + qd * dt)[1]
+
+        speeds = np.linalg.norm((coms_at(h) - coms_at(-h)) / (2 * h), axis=1)
+        m = _chain_motion(cfg, base, orn, v, w, q, qd)
+        np.testing.assert_allclose(m[:3], centres.mean(axis=0), rtol=1e-12, atol=1e-12)
+        assert m[3] == pytest.approx(speeds.max(), rel=1e-6)
+        assert m[6] == pytest.approx(speeds.sum(), rel=1e-6)
+        assert m[4] == pytest.approx(np.sqrt((centres[:, :2] ** 2).sum(axis=1).max()), rel=1e-12)
+        assert m[5] == pytest.approx(centres[:, 2].min(), rel=1e-12, abs=1e-12)
+
+
+def _axis_angle(axis, angle):
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
+
+
+def test_chain_motion_passes_nan():
+    m = _chain_motion(CFG, (0.0, 0.0, 0.03), (0.0, 0.0, 0.0, 1.0), *REST, (0.0, math.nan, 0.0), (0.0,) * 3)
+    assert math.isnan(m[0]) and math.isnan(m[6])
+
+
+def test_snake_motion_reads_the_base_and_uses_the_joints_given():
+    client = FakeClient([(0.0, 0.0, 0.03)] + [(9.0, 9.0, 9.0)] * 3, [(0.0, 0.0, 0.0, 1.0)] * 4, [(0.6, 0.8, 0.0)] * 4)
+    snake = _spawn(client)
+    m = snake.motion((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert m.centroid == pytest.approx((0.16, 0.0, 0.03), rel=1e-12)  # the link frames given are not read
+    assert m.top_speed == pytest.approx(1.0, rel=1e-12) and m.speed_sum == pytest.approx(4.0, rel=1e-12)
+    assert m.farthest_xy == pytest.approx(0.32, rel=1e-12) and m.lowest_z == pytest.approx(0.03, rel=1e-12)
 
 
 def test_joint_lists_and_joint_array_read_q_qdot_and_motor_torque():
