@@ -310,7 +310,8 @@ def raw_trial(ctx: Context, commands: Commands) -> tuple[TrialTiming, np.ndarray
     try:
         lay_like_harness(ctx, scene)
         step_raw(scene.client, scene.snake, ctx.cfg, commands)
-        centroid = scene.snake.centroid()
+        q, qd, _ = scene.snake.joint_lists()
+        centroid = np.array(scene.snake.motion(q, qd).centroid)  # as the trial logs it (the chain's kinematics)
     finally:
         scene.client.disconnect()
     return TrialTiming(time.perf_counter() - start, built - start, time.process_time() - cpu, cpu_built - cpu), centroid
@@ -450,12 +451,11 @@ def figure_profile(ctx: Context, plan: Plan) -> ProfileFigure:
             v[2] for k, v in stats.items()
             if k[2] in ("pybullet.getJointStates", "pybullet.getBasePositionAndOrientation", "pybullet.getBaseVelocity")
         ),
-        "motor command (setJointMotorControlArray)": sum(
-            v[2] for k, v in stats.items() if k[2] == "pybullet.setJointMotorControlArray"
-        ),
+        "motor command (Snake.send)": _cumtime(stats, "robot/snake.py", "send"),
         "stability check (stability_problem)": _cumtime(stats, "sim/metrics.py", "stability_problem"),
-        "loop body of run_trial (the compiled step: kinematics, sensor, log row, law, slew; bookkeeping)": sum(
-            v[2] for k, v in stats.items() if k[0].endswith("sim/trial.py") and k[2] == "run_trial"
+        # cProfile sees no frame inside a numba call: the compiled step counts as its caller's own time
+        "loop body (the compiled step: kinematics, sensor, log row, law, slew; bookkeeping)": sum(
+            v[2] for k, v in stats.items() if k[0].endswith("sim/trial.py") and k[2] in ("run_trial", "_control_loop")
         ),
     }
     groups["rest (laying the snake, scoring, disconnect)"] = total - sum(groups.values())

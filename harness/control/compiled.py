@@ -14,10 +14,11 @@ version says which law made them), and the test against the reference
 (tests/unit/test_compiled_law.py) holds every state variable and set-point to a relative 1e-9
 over long runs of every configuration, with identical window ids and modes.
 
-State (`LawState`), per plane p (0 lateral, 1 dorsal) and window slot k: window_id[p, k] (-1 =
-empty), amp [rad], amp_rate [rad/s], absition [rad s], mode (0 NC, 1 PDC, 2 NDC); next_id[p];
-region_absition[p, r] [rad s] and region_mode[p, r] (region scope only, else unused). Planes
-with fewer slots or joints than the other are padded (empty slots, unused joints).
+State (`LawState`): per plane p (row 0 lateral, row 1 dorsal) and window slot k the window's
+id (-1 = empty), amplitude [rad], rate [rad/s], absition [rad s] and mode (0 NC, 1 PDC, 2 NDC),
+the plane's next window id, and per region (region scope only) its absition and mode, packed
+into one float and one int array. A plane with fewer slots or joints than the other is padded
+(empty slots, unused joints). Parameters are packed the same way (`CompiledLaw.fp`, `.ip`).
 """
 
 from __future__ import annotations
