@@ -100,12 +100,10 @@ def points(state, joint_x, lateral, centre_x, com_x, centres, coms, speeds):  # 
 
 
 @njit(cache=True)
-def motion(state, joint_x, lateral, centre_x, com_x):  # pragma: no cover (compiled)
-    """`points` reduced: (centroid x, y, z [m], top speed [m/s], farthest planar distance of a
-    centre from the world's z axis [m], lowest centre z [m], sum of the link speeds [m/s])."""
-    m = joint_x.size + 1
-    centres, coms, speeds = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
-    points(state, joint_x, lateral, centre_x, com_x, centres, coms, speeds)
+def reduce(centres, speeds):  # pragma: no cover (compiled)
+    """(centroid x, y, z [m], top speed [m/s], farthest planar distance of a centre from the
+    world's z axis [m], lowest centre z [m], sum of the speeds [m/s]) of `points`' output."""
+    m = speeds.size
     sx = sy = sz = total = 0.0
     top, farthest, lowest = speeds[0], -1.0, math.inf
     for k in range(m):
@@ -122,3 +120,12 @@ def motion(state, joint_x, lateral, centre_x, com_x):  # pragma: no cover (compi
         if speeds[k] > top:
             top = speeds[k]
     return sx / m, sy / m, sz / m, top, math.sqrt(farthest), lowest, total
+
+
+@njit(cache=True)
+def motion(state, joint_x, lateral, centre_x, com_x):  # pragma: no cover (compiled)
+    """`points` reduced (`reduce`)."""
+    m = joint_x.size + 1
+    centres, coms, speeds = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
+    points(state, joint_x, lateral, centre_x, com_x, centres, coms, speeds)
+    return reduce(centres, speeds)

@@ -24,14 +24,13 @@ Log rows (`Layout`): floats (t, centroid x, y, z, top link speed, q (N), tau_ext
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from harness.control.compiled import step_arrays
-from harness.robot.kinematics import points
+from harness.robot.kinematics import points, reduce
 from harness.robot.sensing import filter_reading
 from harness.robot.snake import slew_limit
 
@@ -92,22 +91,7 @@ def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law
     m = n + 1
     centres, coms, speeds = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
     points(reading, chain[0, :n], chain[1, :n], chain[2], chain[3], centres, coms, speeds)
-    sx = sy = sz = total = 0.0
-    top, farthest, lowest = speeds[0], -1.0, math.inf
-    for i in range(m):
-        x, y, z = centres[i, 0], centres[i, 1], centres[i, 2]
-        sx += x
-        sy += y
-        sz += z
-        r = x * x + y * y
-        if r > farthest:
-            farthest = r
-        if z < lowest:
-            lowest = z
-        total += speeds[i]
-        if speeds[i] > top:
-            top = speeds[i]
-    cx, cy, cz = sx / m, sy / m, sz / m
+    cx, cy, cz, top, farthest, lowest, total = reduce(centres, speeds)
     q_max = qd_max = 0.0
     for i in range(n):
         a, b = abs(reading[BASE + i]), abs(reading[BASE + n + i])
@@ -137,4 +121,4 @@ def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law
     law_i[:] = i_new
     previous = sent.copy()
     slew_limit(theta, previous, scalars[1], scalars[2], dt, sent, rates)
-    return cx, cy, cz, top, math.sqrt(farthest), lowest, q_max, qd_max, total
+    return cx, cy, cz, top, farthest, lowest, q_max, qd_max, total
