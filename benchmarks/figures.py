@@ -53,7 +53,7 @@ from harness.worlds.build import GROUND_VISUAL_MARGIN_M
 from harness.experiment.video import VideoObserver, VideoRecorder
 from harness.sim import trial as trial_module
 from harness.sim.calibration import friction_offsets
-from harness.core.bullet import c_stdout_silenced, pybullet
+from harness.core.bullet import pybullet
 from harness.sim.scene import Scene, build_scene, draw_pose, jitter_pose, lay_snake
 from harness.sim.trial import TrialResult
 from harness.worlds import world_recipe
@@ -587,14 +587,35 @@ def trial_walls(out_dir: Path) -> list[tuple[float, str]]:
     return [(float(r["metrics"]["wall_s"]), str(r["status"])) for r in records]
 
 
+BATCH_CHILD = """
+import contextlib, json, os, sys, time
+from pathlib import Path
+from harness.config.schema import ExperimentConfig
+from harness.experiment.batch import run_batch
+args = json.loads(Path(sys.argv[1]).read_text())
+cfg = ExperimentConfig.model_validate(args["cfg"])
+with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
+    start = time.perf_counter()
+    run_batch(cfg, Path(args["out"]), workers=args["workers"], video=False, cache_dir=Path(args["cache"]), plots=False)
+    wall = time.perf_counter() - start
+Path(args["result"]).write_text(json.dumps({"wall_s": wall}))
+"""
+"""One batch in a fresh interpreter, as `harness run` would run it: the 1-worker batch pays its
+first compiled call and the 2-worker batch its fork server's start, as a user's would."""
+
+
 def one_batch(ctx: Context, cfg: ExperimentConfig, workers: int) -> BatchRun:
     out_dir = ctx.scratch()
+    args = out_dir / "args.json"
+    result = out_dir / "result.json"
+    args.write_text(json.dumps({
+        "cfg": cfg.model_dump(mode="json"), "out": str(out_dir / "run"), "workers": workers,
+        "cache": str(ctx.cache_dir), "result": str(result),
+    }))  # fmt: skip
     try:
-        start = time.perf_counter()
-        with c_stdout_silenced():  # run_batch prints its tables; fd-level, as 1 worker runs in-process
-            run_batch(cfg, out_dir, workers=workers, video=False, cache_dir=ctx.cache_dir, plots=False)
-        wall = time.perf_counter() - start
-        walls = trial_walls(out_dir)
+        subprocess.run([sys.executable, "-c", BATCH_CHILD, str(args)], check=True, capture_output=True)
+        wall = float(json.loads(result.read_text())["wall_s"])
+        walls = trial_walls(out_dir / "run")
     finally:
         shutil.rmtree(out_dir, ignore_errors=True)
     return BatchRun(workers, len(walls), wall, sum(w for w, _ in walls), sum(1 for _, s in walls if s != "ok"))
@@ -882,12 +903,10 @@ def batch_dominant(fig: BatchFigure, cores: int) -> str:
     serial = median([r.wall_s - r.busy_s for r in one])
     slowdown = median([r.busy_s for r in many]) / median([r.busy_s for r in one])
     return (
-        f"with {cores} workers the batch took {wall:.1f} s for {ideal:.1f} s of trial work per worker; most of the "
-        f"difference is worker start-up: each spawned worker imports the harness before its first trial "
-        f"({fig.worker_import_s:.2f} s in a fresh interpreter; trimesh and scipy, {fig.trimesh_import_s:.2f} s more, are "
-        f"imported only when a world is built), while the 1-worker batch runs in the already-loaded parent; the parent's "
-        f"own work (prebuild and calibration cache hits, tables) is {serial:.1f} s; each trial took "
-        f"{slowdown:.2f}x its 1-worker time with {cores} running at once"
+        f"with {cores} workers the batch took {wall:.1f} s for {ideal:.1f} s of trial work per worker; the rest is the "
+        f"parent's serial work (cache checks, the wait for the fork server, which imports the trial code and sets up "
+        f"numba once before the workers fork from it, the tables and plot at the end); the 1-worker batch spends "
+        f"{serial:.1f} s outside its trials; each trial took {slowdown:.2f}x its 1-worker time with {cores} running at once"
     )
 
 
@@ -1023,7 +1042,8 @@ def details(f: Figures) -> str:
     out.append("## 3. Batch throughput\n")
     out.append(
         f"`run_batch(cfg, fresh_dir, workers=..., video=False, cache_dir=..., plots=False)` with {', '.join(batch.overrides)}; "
-        "world and calibration cached beforehand; wall = the whole call (planning, pool, tables).\n"
+        "each batch in a fresh interpreter; world and calibration cached beforehand; wall = the whole call (planning, "
+        "workers, tables).\n"
     )
     out.append(markdown_table(
         ("workers", "trials", "wall s", "trials/min", "sum of trial walls s", "failed"),
@@ -1033,7 +1053,8 @@ def details(f: Figures) -> str:
         f"\nA fresh interpreter takes {batch.worker_import_s:.2f} s to import what a worker needs before its first trial "
         f"({', '.join(WORKER_MODULES)}; median of 3, less a bare interpreter's start). Trimesh and the scipy modules it "
         f"pulls in ({batch.trimesh_import_s:.2f} s more) are not among them: they are imported only when a world is built. "
-        "Each spawned worker pays its imports once (and again after every recycle).\n"
+        "Local workers are forks of a fork server that paid these imports and numba's set-up once (`experiment/warm.py`); "
+        "a recycled worker is a new fork.\n"
     )
     out.append("\n## 4. Worker memory\n")
     out.append(

@@ -15,8 +15,11 @@ for every mesh shape made from vertices. Executors change where a job runs, neve
 every trial owns its seeds and its physics client.
 
 - `SerialExecutor`: in this process, one job after the other (one worker).
-- `LocalExecutor(workers, recycle_every)`: spawned worker processes of this machine, each fed
+- `LocalExecutor(workers, recycle_every, preload)`: worker processes of this machine, each fed
   one job at a time through a pipe; a worker that dies is noticed through its process sentinel.
+  With `preload` (modules to import once) workers are forks of a fork server that imported them
+  (`worker_context`), else spawned interpreters; either way a worker runs with the parent's
+  environment as it was when the worker started.
 - `RayExecutor(workers, address, recycle_every)`: Ray tasks (`max_calls=recycle_every` recycles
   the worker process, `max_retries=0` turns a dead worker into a `WorkerCrashedError` for its
   task only), at most `workers` in flight. Locally `ray.init(num_cpus=workers)` in a fresh
@@ -32,6 +35,7 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import multiprocessing.connection as mp_connection
+import multiprocessing.forkserver as mp_forkserver
 import os
 import shutil
 import signal
@@ -100,9 +104,13 @@ class SerialExecutor:
 
 
 # ----------------------------------------------------------------------------- local pool ---
-def _worker_main(conn, fn: Callable, limit: int) -> None:
-    """A spawned worker: run up to `limit` jobs received on `conn`, send each result back."""
+def _worker_main(conn, fn: Callable, limit: int, environ: dict[str, str]) -> None:
+    """A worker: run up to `limit` jobs received on `conn`, send each result back. `environ` is
+    the parent's environment when it started the worker (a fork server's own may be older)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    if os.environ != environ:
+        os.environ.clear()
+        os.environ.update(environ)
     for _ in range(limit):
         try:
             message = conn.recv()
@@ -122,7 +130,7 @@ class _Slot:
 
     def __init__(self, ctx, fn: Callable, limit: int):
         self.conn, child = ctx.Pipe(duplex=True)
-        self.process = ctx.Process(target=_worker_main, args=(child, fn, limit), daemon=True)
+        self.process = ctx.Process(target=_worker_main, args=(child, fn, limit, dict(os.environ)), daemon=True)
         self.process.start()
         child.close()
         self.limit, self.served = limit, 0
@@ -148,18 +156,39 @@ class _Slot:
         self.conn.close()
 
 
-class LocalExecutor:
-    """Spawned worker processes of this machine, recycled every `recycle_every` jobs."""
+def worker_context(preload: tuple[str, ...]):
+    """(multiprocessing context, its start method) for the local workers. With modules to preload
+    and where the platform has it: a fork server that imports them once, each worker a fork of it
+    (starts in milliseconds with those modules loaded, after a recycle too); otherwise spawn,
+    each worker a fresh interpreter that imports what it needs itself. The server lives as long
+    as this process; its preload list is the one set before it first started."""
+    if preload and "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["__main__", *preload])
+        return ctx, "forkserver"
+    return mp.get_context("spawn"), "spawn"
 
-    def __init__(self, workers: int, recycle_every: int):
+
+def start_workers_early(preload: tuple[str, ...]) -> None:
+    """Start the fork server now (it imports `preload` in the background), so that its imports
+    overlap what this process does before the first worker is needed. No-op under spawn."""
+    _, method = worker_context(preload)
+    if method == "forkserver":
+        mp_forkserver.ensure_running()
+
+
+class LocalExecutor:
+    """Worker processes of this machine (`worker_context`), recycled every `recycle_every` jobs."""
+
+    def __init__(self, workers: int, recycle_every: int, preload: tuple[str, ...] = ()):
         if workers < 1 or recycle_every < 1:
             raise ValueError("LocalExecutor: workers and recycle_every must be >= 1")
         self.workers, self.recycle_every = workers, recycle_every
-        self._ctx = mp.get_context("spawn")
+        self._ctx, self.start_method = worker_context(preload)
         self._slots: list[_Slot] = []
 
     def describe(self) -> dict:
-        return {"kind": "local", "workers": self.workers, "recycle_every": self.recycle_every}
+        return {"kind": "local", "workers": self.workers, "recycle_every": self.recycle_every, "start_method": self.start_method}
 
     def _new_slot(self, fn: Callable) -> _Slot:
         return _Slot(self._ctx, fn, self.recycle_every)
@@ -302,7 +331,7 @@ class RayExecutor:
 EXECUTORS = ("local", "ray")
 
 
-def make_executor(kind: str, workers: int, address: str | None, recycle_every: int, jobs: int) -> Executor:
+def make_executor(kind: str, workers: int, address: str | None, recycle_every: int, jobs: int, preload: tuple[str, ...] = ()) -> Executor:
     """The executor for `--executor KIND` and `jobs` jobs: local with one worker (or one job) runs in
     this process."""
     if kind == "ray":
@@ -313,4 +342,4 @@ def make_executor(kind: str, workers: int, address: str | None, recycle_every: i
         raise HarnessError("--ray-address: only with --executor ray")
     if workers == 1 or jobs <= 1:
         return SerialExecutor()
-    return LocalExecutor(min(workers, jobs), recycle_every)
+    return LocalExecutor(min(workers, jobs), recycle_every, preload)

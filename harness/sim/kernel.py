@@ -122,3 +122,11 @@ def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law
     previous = sent.copy()
     slew_limit(theta, previous, scalars[1], scalars[2], dt, sent, rates)
     return cx, cy, cz, top, farthest, lowest, q_max, qd_max, total
+
+
+def warm() -> None:
+    """Set up numba's compiler in this process by one call of a cached compiled function (about
+    1 s the first time in a process, whichever function comes first), so that a process forked
+    afterwards does not pay it again."""
+    one = np.zeros(1)
+    slew_limit(one, one, 0.1, 1.0, 0.1, np.empty(1), np.empty(1))

@@ -61,8 +61,9 @@ def test_ctrl_c_stops_the_pool_with_one_line(tmp_path, cache_dir):
     # Both workers are inside a trial once both trial folders exist (made after the initializer).
     started = _wait_for(lambda: len(list(out.glob("trials/*"))) >= 2 or proc.poll() is not None)
     assert started and proc.poll() is None, "the run ended before it could be interrupted"
-    workers = [c for c in psutil.Process(proc.pid).children() if "spawn_main" in " ".join(c.cmdline())]
+    workers = _workers(proc.pid)
     assert len(workers) == 2
+    descendants = psutil.Process(proc.pid).children(recursive=True)  # workers and the fork server
     # A terminal's Ctrl-C reaches every process of the group, the workers possibly first: they
     # must ignore it (else each prints "Process SpawnPoolWorker-N:" and a traceback) ...
     for worker in workers:
@@ -76,6 +77,18 @@ def test_ctrl_c_stops_the_pool_with_one_line(tmp_path, cache_dir):
     assert "Traceback" not in err and "SpawnPoolWorker" not in err and "KeyboardInterrupt" not in err, err
     assert err.strip().splitlines()[-1] == "harness: interrupted; finished trials are kept, rerun to resume"
     assert not list(out.rglob(".*.tmp"))
+    assert _wait_for(lambda: not any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in descendants), 30.0)
+
+
+def _workers(pid: int) -> list[psutil.Process]:
+    """The run's worker processes: spawned interpreters, or forks of its fork server (whose
+    parent is the run itself, theirs the server)."""
+    workers = []
+    for child in psutil.Process(pid).children(recursive=True):
+        cmdline = " ".join(child.cmdline())
+        if "spawn_main" in cmdline or ("forkserver" in cmdline and child.ppid() != pid):
+            workers.append(child)
+    return workers
 
 
 def test_sigkill_leaves_no_partial_file(tmp_path, cache_dir):

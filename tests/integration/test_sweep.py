@@ -163,7 +163,7 @@ def test_local_sweep_writes_the_sweep_and_point_folders(local_run, sweep_path):
     for name in ("sweep.resolved.yaml", "manifest.json", "points.csv", "trials.csv", "summary.md", "sweep_diff.png"):
         assert (out / name).is_file(), name
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["executor"]["kind"] == "local" and manifest["trials"]["planned"] == 16 and manifest["trials"]["ok"] == 16
+    assert manifest["executor"]["kind"] == "local" and manifest["executor"]["start_method"] == "forkserver" and manifest["trials"]["planned"] == 16 and manifest["trials"]["ok"] == 16
     sweep = load_sweep(sweep_path)
     points = {r["point_id"] for r in csv.DictReader(open(out / "points.csv"))}
     assert points == {p.point_id for p in sweep.points}

@@ -4,9 +4,16 @@ module, so it imports little.)"""
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 
+import pytest
+
 from harness.experiment.executors import JobFailed, LocalExecutor, SerialExecutor, make_executor
+
+START_METHODS = [((), "spawn")]
+if "forkserver" in mp.get_all_start_methods():
+    START_METHODS.append((("json",), "forkserver"))
 
 
 def square_or_fail(x: int) -> int:
@@ -22,6 +29,10 @@ def worker_pid(x: int) -> tuple[int, int]:
     return x, os.getpid()
 
 
+def worker_env(name: str) -> str | None:
+    return os.environ.get(name)
+
+
 def test_serial_executor_reports_an_exception_and_goes_on():
     results = list(SerialExecutor().imap_unordered(square_or_fail, [0, 1, 2, 3]))
     assert results[:2] == [0, 1] and results[3] == 9
@@ -30,8 +41,11 @@ def test_serial_executor_reports_an_exception_and_goes_on():
     assert failed.reason == "exception: ValueError: two is not welcome" and "Traceback" in failed.error
 
 
-def test_local_executor_isolates_exceptions_and_dead_workers():
-    results = list(LocalExecutor(workers=2, recycle_every=3).imap_unordered(square_or_fail, range(8)))
+@pytest.mark.parametrize(("preload", "method"), START_METHODS)
+def test_local_executor_isolates_exceptions_and_dead_workers(preload, method):
+    executor = LocalExecutor(workers=2, recycle_every=3, preload=preload)
+    assert executor.describe()["start_method"] == method
+    results = list(executor.imap_unordered(square_or_fail, range(8)))
     assert len(results) == 8
     values = sorted(r for r in results if not isinstance(r, JobFailed))
     assert values == [0, 1, 9, 16, 36, 49]
@@ -41,8 +55,9 @@ def test_local_executor_isolates_exceptions_and_dead_workers():
     assert failures[5].reason == "worker process died (exit code 3)"
 
 
-def test_local_executor_recycles_its_workers():
-    results = list(LocalExecutor(workers=2, recycle_every=2).imap_unordered(worker_pid, range(9)))
+@pytest.mark.parametrize(("preload", "method"), START_METHODS)
+def test_local_executor_recycles_its_workers(preload, method):
+    results = list(LocalExecutor(workers=2, recycle_every=2, preload=preload).imap_unordered(worker_pid, range(9)))
     assert sorted(x for x, _ in results) == list(range(9))
     pids = [pid for _, pid in results]
     assert os.getpid() not in pids
@@ -55,3 +70,14 @@ def test_one_worker_or_one_job_runs_in_this_process():
     assert isinstance(make_executor("local", 4, None, 4, jobs=1), SerialExecutor)
     local = make_executor("local", 8, None, 4, jobs=3)
     assert isinstance(local, LocalExecutor) and local.workers == 3
+
+
+@pytest.mark.parametrize(("preload", "method"), START_METHODS)
+def test_workers_see_the_environment_of_their_start_not_the_fork_servers(preload, method, monkeypatch):
+    """A fork server keeps the environment it started with; each worker takes the parent's."""
+    list(LocalExecutor(workers=2, recycle_every=1, preload=preload).imap_unordered(worker_pid, range(2)))  # server up
+    monkeypatch.setenv("HARNESS_TEST_WORKER_ENV", "after the server started")
+    monkeypatch.delenv("HOME", raising=False)
+    names = ["HARNESS_TEST_WORKER_ENV", "HOME", "HARNESS_TEST_WORKER_ENV"]
+    seen = list(LocalExecutor(workers=2, recycle_every=1, preload=preload).imap_unordered(worker_env, names))
+    assert sorted(seen, key=str) == sorted(["after the server started", "after the server started", None], key=str)
