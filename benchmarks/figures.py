@@ -6,7 +6,7 @@ Figures, all on the default rock pile (configs/rock_pile.yaml):
    world, snake, pose and number of physics steps (settle included on both sides), world
    building excluded from both (also shown included);
 2. cost of one video frame: `VideoRecorder.capture` against one bare `getCameraImage`;
-3. batch throughput: `run_batch` with 1 worker against as many workers as cores;
+3. batch throughput: `harness run` with 1 worker against as many workers as cores;
 4. peak RSS per trial of a long-lived process against the runner's recycled workers;
 5. real-time factor of a default trial with and without video.
 
@@ -42,10 +42,10 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 import psutil
 
-from harness.experiment.batch import RECYCLE_EVERY, execute_trial, run_batch
+from harness.experiment.batch import RECYCLE_EVERY, execute_trial
 from harness.experiment.plan import plan_trials
 from harness.core.seeds import TrialSeeds, trial_seeds, world_seed
-from harness.config.load import load_experiment
+from harness.config.load import dump_resolved, load_experiment
 from harness.config.schema import ExperimentConfig
 from harness.control.build import controller_params
 from harness.experiment.render import FollowCamera, FrameRenderer, draw_overlay, frame_source
@@ -587,34 +587,22 @@ def trial_walls(out_dir: Path) -> list[tuple[float, str]]:
     return [(float(r["metrics"]["wall_s"]), str(r["status"])) for r in records]
 
 
-BATCH_CHILD = """
-import contextlib, json, os, sys, time
-from pathlib import Path
-from harness.config.schema import ExperimentConfig
-from harness.experiment.batch import run_batch
-args = json.loads(Path(sys.argv[1]).read_text())
-cfg = ExperimentConfig.model_validate(args["cfg"])
-with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
-    start = time.perf_counter()
-    run_batch(cfg, Path(args["out"]), workers=args["workers"], video=False, cache_dir=Path(args["cache"]), plots=False)
-    wall = time.perf_counter() - start
-Path(args["result"]).write_text(json.dumps({"wall_s": wall}))
-"""
-"""One batch in a fresh interpreter, as `harness run` would run it: the 1-worker batch pays its
-first compiled call and the 2-worker batch its fork server's start, as a user's would."""
-
-
 def one_batch(ctx: Context, cfg: ExperimentConfig, workers: int) -> BatchRun:
+    """One batch as a user runs it: `harness run` in a fresh interpreter, timed from its start to
+    its exit. So the 1-worker batch pays the harness's imports and numba's set-up at its first
+    trial, the 2-worker batch its imports and the start of its fork server, which imports the
+    trial code and sets up numba once while the parent imports, then forks the workers."""
     out_dir = ctx.scratch()
-    args = out_dir / "args.json"
-    result = out_dir / "result.json"
-    args.write_text(json.dumps({
-        "cfg": cfg.model_dump(mode="json"), "out": str(out_dir / "run"), "workers": workers,
-        "cache": str(ctx.cache_dir), "result": str(result),
-    }))  # fmt: skip
+    config = out_dir / "config.yaml"
+    config.write_text(dump_resolved(cfg), encoding="utf-8")
+    command = [
+        sys.executable, "-m", "harness", "--cache-dir", str(ctx.cache_dir), "run", str(config), "--out", str(out_dir / "run"),
+        "--workers", str(workers), "--no-video", "--no-trial-plots", "--no-report",
+    ]  # fmt: skip
     try:
-        subprocess.run([sys.executable, "-c", BATCH_CHILD, str(args)], check=True, capture_output=True)
-        wall = float(json.loads(result.read_text())["wall_s"])
+        start = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True)
+        wall = time.perf_counter() - start
         walls = trial_walls(out_dir / "run")
     finally:
         shutil.rmtree(out_dir, ignore_errors=True)
@@ -1041,9 +1029,9 @@ def details(f: Figures) -> str:
     )
     out.append("## 3. Batch throughput\n")
     out.append(
-        f"`run_batch(cfg, fresh_dir, workers=..., video=False, cache_dir=..., plots=False)` with {', '.join(batch.overrides)}; "
-        "each batch in a fresh interpreter; world and calibration cached beforehand; wall = the whole call (planning, "
-        "workers, tables).\n"
+        f"`harness run CONFIG --out FRESH_DIR --workers N --no-video --no-trial-plots --no-report` in a fresh interpreter, "
+        f"the config with {', '.join(batch.overrides)}; "
+        "world and calibration cached beforehand; wall = the whole command, from the interpreter's start to its exit.\n"
     )
     out.append(markdown_table(
         ("workers", "trials", "wall s", "trials/min", "sum of trial walls s", "failed"),

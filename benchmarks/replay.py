@@ -47,7 +47,6 @@ from harness.control.build import controller_params
 from harness.robot.sensing import TorqueSensor
 from harness.sim import trial as trial_module
 from harness.sim.calibration import friction_offsets
-from harness.robot.kinematics import Chain
 from harness.sim import kernel
 from harness.sim.metrics import stability_problem
 from harness.core.bullet import pybullet
@@ -194,10 +193,7 @@ def parts_loop(setup: Setup, steps: int) -> dict[str, int]:
         sensor = TorqueSensor.create(cfg.snake.sensor, n, dt, repeat_rng)
         layout = kernel.Layout(n, law_f.size, law_i.size)
         log_f, log_i = np.zeros((steps + 1, layout.width)), np.zeros((steps + 1, law_i.size), dtype=np.int64)
-        chain = Chain.of(cfg.snake)
-        geometry = np.zeros((4, n + 1))
-        geometry[0, :n], geometry[1, :n], geometry[2], geometry[3] = chain.joint_x, chain.lateral, chain.centre_x, chain.com_x
-        scalars = np.array([dt, cfg.snake.speed_limit_rad_s * dt, cfg.snake.joint_limit_rad, sensor.alpha])
+        geometry, scalars = kernel.inputs(cfg.snake, sensor.alpha, dt)
         estimate, no_noise, sent, rates = sensor.estimate.copy(), np.zeros(n), np.zeros(n), np.zeros(n)
         substeps = range(cfg.trial.substeps)
         step, clock = client.stepSimulation, time.process_time_ns

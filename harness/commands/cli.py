@@ -109,6 +109,14 @@ def _distribution(args) -> dict:
     return {"executor": args.executor, "ray_address": args.ray_address, "shard": parse_shard(args.shard)}
 
 
+def _start_workers_early(args) -> None:
+    """The local workers' fork server, started before this process imports the trial code, so
+    that both import at once (`executors.start_workers_early`)."""
+    from harness.experiment.executors import start_workers_early  # light: multiprocessing
+
+    start_workers_early(args.executor, args.workers)
+
+
 def _size(text: str, option: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
@@ -162,13 +170,12 @@ def cmd_validate(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from harness.experiment.batch import run_batch  # heavy: PyBullet, OpenCV, matplotlib
-
     cfg = load_experiment(args.config, args.overrides)
     _check_world(cfg, args.config)
-    if args.workers is not None and args.workers < 1:
-        raise HarnessError(f"--workers: must be >= 1 (got {args.workers})")
     distribution = _distribution(args)
+    _start_workers_early(args)
+    from harness.experiment.batch import run_batch  # heavy: PyBullet, OpenCV, matplotlib
+
     out = args.out if args.out is not None else Path("results") / cfg.name
     code = run_batch(
         cfg, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
@@ -195,6 +202,7 @@ def cmd_sweep(args) -> int:
     if args.dry_run:
         print(describe(sweep), end="")
         return 0
+    _start_workers_early(args)
     from harness.experiment.sweep import run_sweep  # heavy: PyBullet, OpenCV, matplotlib
 
     out = args.out if args.out is not None else Path("results") / sweep.name

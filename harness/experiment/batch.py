@@ -41,7 +41,7 @@ from harness.config.schema import ExperimentConfig
 from harness.core.atomic import atomic_write_json, atomic_write_npz, atomic_write_text, read_json
 from harness.core.errors import HarnessError
 from harness.core.seeds import trial_seeds, world_seed
-from harness.experiment.executors import JobFailed, SerialExecutor, make_executor, start_workers_early
+from harness.experiment.executors import TRIAL_PRELOAD, JobFailed, SerialExecutor, make_executor, start_workers_early
 from harness.experiment.lock import FolderLock, folder_exclusive
 from harness.experiment.plan import Shard, TrialSpec, check_same_experiment, config_hash, is_finished, manifest_name, plan_trials
 from harness.experiment.plots import absition_plot
@@ -55,8 +55,6 @@ from harness.sim.trial import run_trial
 log = logging.getLogger(__name__)
 
 RECYCLE_EVERY = 4
-WORKER_PRELOAD = ("harness.experiment.warm",)
-"""Imported once by the local fork server, so its workers start with the trial code loaded."""
 
 
 # ----------------------------------------------------------------------------- worker side ---
@@ -330,8 +328,7 @@ def run_batch(
     workers = max(1, workers or os.cpu_count() or 1)
     if not fresh:
         check_same_experiment(cfg, out_dir)
-    if executor == "local" and workers > 1:
-        start_workers_early(WORKER_PRELOAD)
+    start_workers_early(executor, workers)
     setup = prepare_experiment(cfg, cache_dir)
     with FolderLock(out_dir, shard):
         planned = plan_trials(cfg, video)
@@ -405,7 +402,7 @@ def unfinished_trials(cfg: ExperimentConfig, specs: list[TrialSpec], out_dir: Pa
 
 def make_executor_for(kind: str, workers: int, ray_address: str | None, jobs: int):
     """The executor of `jobs` trial jobs; None when there are none (no Ray started for nothing)."""
-    return make_executor(kind, workers, ray_address, RECYCLE_EVERY, jobs, WORKER_PRELOAD) if jobs else None
+    return make_executor(kind, workers, ray_address, RECYCLE_EVERY, jobs, TRIAL_PRELOAD) if jobs else None
 
 
 def run_jobs(jobs: list[tuple], executor, progress: Progress, out_dir: Path) -> dict | None:

@@ -50,6 +50,8 @@ from harness.core.errors import HarnessError
 log = logging.getLogger(__name__)
 
 RAY_EXTRA = "pip install -e '.[ray]'"
+TRIAL_PRELOAD = ("harness.experiment.warm",)
+"""What the fork server of a run's trial workers imports once (the trial code, numba set up)."""
 
 
 @dataclass(frozen=True)
@@ -169,9 +171,14 @@ def worker_context(preload: tuple[str, ...]):
     return mp.get_context("spawn"), "spawn"
 
 
-def start_workers_early(preload: tuple[str, ...]) -> None:
-    """Start the fork server now (it imports `preload` in the background), so that its imports
-    overlap what this process does before the first worker is needed. No-op under spawn."""
+def start_workers_early(kind: str, workers: int | None, preload: tuple[str, ...] = TRIAL_PRELOAD) -> None:
+    """For a run on `workers` local workers (None: one per core): start the fork server now. It
+    imports `preload` in the background, so its imports overlap what this process does before
+    the first worker is needed (its own imports, the cache checks). No-op for one worker, Ray,
+    or spawn; a server already running is kept."""
+    count = workers or os.cpu_count() or 1
+    if kind != "local" or count < 2:
+        return
     _, method = worker_context(preload)
     if method == "forkserver":
         mp_forkserver.ensure_running()

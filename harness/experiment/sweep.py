@@ -54,6 +54,7 @@ from harness.experiment.batch import (
     trial_jobs,
     unfinished_trials,
 )
+from harness.experiment.executors import start_workers_early
 from harness.experiment.lock import FolderLock, folder_exclusive
 from harness.experiment.plan import Shard, check_same_experiment, config_hash, manifest_name, plan_trials
 from harness.experiment.plots import sweep_plot
@@ -132,6 +133,8 @@ def run_sweep(
     if not fresh:
         for point in sweep.points:
             check_same_experiment(point.config, point_dir(out_dir, point.point_id))
+    if executor_instance is None:
+        start_workers_early(executor, workers)
     setups = {point.point_id: prepare_experiment(point.config, cache_dir) for point in sweep.points}
     with FolderLock(out_dir, shard):
         planned = [(point, spec) for point in sweep.points for spec in plan_trials(point.config, video)]

@@ -29,8 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from harness.config.schema import SnakeConfig
+
 from harness.control.compiled import step_arrays
-from harness.robot.kinematics import points, reduce
+from harness.robot.kinematics import Chain, points, reduce
 from harness.robot.sensing import filter_reading
 from harness.robot.snake import slew_limit
 
@@ -122,6 +124,17 @@ def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law
     previous = sent.copy()
     slew_limit(theta, previous, scalars[1], scalars[2], dt, sent, rates)
     return cx, cy, cz, top, farthest, lowest, q_max, qd_max, total
+
+
+def inputs(snake: SnakeConfig, alpha: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """`step`'s two constant inputs for a robot: chain (4, N + 1), its `Chain` (joint_x and lateral
+    padded with a zero), and scalars (dt [s], slew step = speed limit x dt [rad], joint limit [rad],
+    the sensor's alpha [-])."""
+    chain = Chain.of(snake)
+    n = chain.joint_x.size
+    geometry = np.zeros((4, n + 1))
+    geometry[0, :n], geometry[1, :n], geometry[2], geometry[3] = chain.joint_x, chain.lateral, chain.centre_x, chain.com_x
+    return geometry, np.array([dt, snake.speed_limit_rad_s * dt, snake.joint_limit_rad, alpha])
 
 
 def warm() -> None:

@@ -35,7 +35,6 @@ from harness.control.build import controller_params
 from harness.control.compiled import CompiledLaw
 from harness.core.names import EMPTY_SLOT
 from harness.core.seeds import TrialSeeds
-from harness.robot.kinematics import Chain
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
 from harness.sim import kernel
@@ -175,10 +174,7 @@ def _control_loop(
     limit = cfg.trial.wall_time_limit_s
     progress_every = max(1, int(round(1.0 / dt)))
     status, reason = "ok", None
-    chain = Chain.of(cfg.snake)
-    geometry = np.zeros((4, n + 1))
-    geometry[0, :n], geometry[1, :n], geometry[2], geometry[3] = chain.joint_x, chain.lateral, chain.centre_x, chain.com_x
-    scalars = np.array([dt, cfg.snake.speed_limit_rad_s * dt, cfg.snake.joint_limit_rad, sensor.alpha])
+    geometry, scalars = kernel.inputs(cfg.snake, sensor.alpha, dt)
     bias, estimate, no_noise = sensor.bias, sensor.estimate.copy(), np.zeros(n)
     sent_now, rates = np.array(sent, dtype=float), np.zeros(n)
     # bound once: a BulletClient attribute lookup builds a partial, a dataclass field is a lookup

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import subprocess
+import sys
 
 import pytest
 
@@ -81,3 +83,16 @@ def test_workers_see_the_environment_of_their_start_not_the_fork_servers(preload
     names = ["HARNESS_TEST_WORKER_ENV", "HOME", "HARNESS_TEST_WORKER_ENV"]
     seen = list(LocalExecutor(workers=2, recycle_every=1, preload=preload).imap_unordered(worker_env, names))
     assert sorted(seen, key=str) == sorted(["after the server started", "after the server started", None], key=str)
+
+
+@pytest.mark.skipif("forkserver" not in mp.get_all_start_methods(), reason="no fork server on this platform")
+@pytest.mark.parametrize(("kind", "workers", "servers"), [("local", 2, 1), ("local", 1, 0), ("ray", 2, 0)])
+def test_start_workers_early_starts_the_fork_server_only_for_local_workers(kind, workers, servers):
+    code = (
+        "import sys, psutil\n"
+        "from harness.experiment.executors import start_workers_early\n"
+        "start_workers_early(sys.argv[1], int(sys.argv[2]), preload=('json',))\n"
+        "print(sum('forkserver' in ' '.join(c.cmdline()) for c in psutil.Process().children()))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code, kind, str(workers)], capture_output=True, text=True, check=True)
+    assert int(out.stdout) == servers

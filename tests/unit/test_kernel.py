@@ -32,11 +32,21 @@ def setup(seed: int, sensor_cfg: SensorConfig):
     law = CompiledLaw.of(params)
     state = law.init()
     chain = Chain.of(CFG.snake)
-    geometry = np.zeros((4, N + 1))
-    geometry[0, :N], geometry[1, :N], geometry[2], geometry[3] = chain.joint_x, chain.lateral, chain.centre_x, chain.com_x
     sensor = TorqueSensor.create(sensor_cfg, N, DT, np.random.default_rng(seed))
     twin = TorqueSensor.create(sensor_cfg, N, DT, np.random.default_rng(seed))
-    return params, law, state, chain, geometry, sensor, twin
+    geometry, scalars = kernel.inputs(CFG.snake, sensor.alpha, DT)
+    return params, law, state, chain, geometry, scalars, sensor, twin
+
+
+def test_inputs_lay_out_the_chain_and_the_scalars():
+    sensor = TorqueSensor.create(SensorConfig(filter_time_constant_s=0.05), N, DT, np.random.default_rng(0))
+    geometry, scalars = kernel.inputs(CFG.snake, sensor.alpha, DT)
+    chain = Chain.of(CFG.snake)
+    assert geometry.shape == (4, N + 1) and geometry.dtype == np.float64 and geometry.flags.c_contiguous
+    assert np.array_equal(geometry[0, :N], chain.joint_x) and np.array_equal(geometry[1, :N], chain.lateral)
+    assert geometry[0, N] == 0.0 and geometry[1, N] == 0.0
+    assert np.array_equal(geometry[2], chain.centre_x) and np.array_equal(geometry[3], chain.com_x)
+    assert scalars.tolist() == [DT, CFG.snake.speed_limit_rad_s * DT, CFG.snake.joint_limit_rad, sensor.alpha]
 
 
 def reading(rng: np.random.Generator) -> np.ndarray:
@@ -48,14 +58,13 @@ def reading(rng: np.random.Generator) -> np.ndarray:
 @pytest.mark.parametrize("noise", [0.0, 0.05])
 def test_kernel_step_is_its_parts_to_the_bit(noise):
     sensor_cfg = SensorConfig(noise_std_nm=noise, bias_std_nm=0.02, filter_time_constant_s=0.05)
-    params, law, state, chain, geometry, sensor, twin = setup(3, sensor_cfg)
+    params, law, state, chain, geometry, scalars, sensor, twin = setup(3, sensor_cfg)
     rng = np.random.default_rng(17)
     steps = 200
     layout = kernel.Layout(N, state.floats.size, state.ints.size)
     log_f, log_i = np.zeros((steps, layout.width)), np.zeros((steps, state.ints.size), dtype=np.int64)
     law_f, law_i = state.floats.copy(), state.ints.copy()
     estimate = sensor.estimate.copy()
-    scalars = np.array([DT, CFG.snake.speed_limit_rad_s * DT, CFG.snake.joint_limit_rad, sensor.alpha])
     sent, rates = np.zeros(N), np.zeros(N)
     expected_sent = np.zeros(N)
     primed = 0
@@ -117,12 +126,11 @@ def _centres_speeds(r: np.ndarray, chain: Chain):
 )
 def test_kernel_stability_numbers_give_check_stabilitys_verdict(edit):
     sensor_cfg = SensorConfig()
-    params, law, state, chain, geometry, sensor, _ = setup(4, sensor_cfg)
+    params, law, state, chain, geometry, scalars, sensor, _ = setup(4, sensor_cfg)
     r = reading(np.random.default_rng(9))
     r[: 3] = (0.5, -0.3, 0.05)
     edit(r)
     layout = kernel.Layout(N, state.floats.size, state.ints.size)
-    scalars = np.array([DT, CFG.snake.speed_limit_rad_s * DT, CFG.snake.joint_limit_rad, sensor.alpha])
     out = kernel.step(
         0, 0.0, 0.0, r, geometry, scalars, 0, sensor.bias, sensor.estimate.copy(), np.zeros(N), law.fp, law.ip,
         state.floats.copy(), state.ints.copy(), np.zeros(N), np.zeros(N), np.zeros((1, layout.width)),
