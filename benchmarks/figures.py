@@ -892,9 +892,9 @@ def batch_dominant(fig: BatchFigure, cores: int) -> str:
     slowdown = median([r.busy_s for r in many]) / median([r.busy_s for r in one])
     return (
         f"with {cores} workers the batch took {wall:.1f} s for {ideal:.1f} s of trial work per worker; the rest is the "
-        f"parent's serial work (cache checks, the wait for the fork server, which imports the trial code and sets up "
-        f"numba once before the workers fork from it, the tables and plot at the end); the 1-worker batch spends "
-        f"{serial:.1f} s outside its trials; each trial took {slowdown:.2f}x its 1-worker time with {cores} running at once"
+        f"parent's serial work (its imports, cache checks, any wait for the fork server, which imports the trial code and "
+        f"sets up numba once before the workers fork from it, the tables and plot at the end) and each worker's slower "
+        f"first trial; the 1-worker batch spends {serial:.1f} s outside its trials; each trial took {slowdown:.2f}x its 1-worker time with {cores} running at once"
     )
 
 
