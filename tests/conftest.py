@@ -7,6 +7,7 @@ Unit tests (tests/unit) use none of the simulator fixtures; integration tests ar
 from __future__ import annotations
 
 import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -84,3 +85,15 @@ def pile_setup(cache_dir):
     cfg = load_experiment(ROOT / "configs" / "rock_pile.yaml", [f"world.rocks={rocks}", "world.region_m=[3.5, 3.5]"])
     offsets = friction_offsets(cfg, cache_dir)
     return cfg, cache_dir, (offsets["lateral"], offsets["dorsal"])
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def default_sigint():
+    """`preexec_fn` of a child that a test interrupts: SIGINT back to its default before exec. A
+    shell starts background jobs with SIGINT ignored, children inherit that, and Python then
+    leaves Ctrl-C ignored, so a test run from a background job would never see its interrupt."""
+    return _default_sigint

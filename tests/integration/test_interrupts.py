@@ -40,10 +40,12 @@ def _command(out: Path, cache_dir: Path, workers: int, duration_s: float, repeat
     ]  # fmt: skip
 
 
-def _start(cmd: list[str]) -> subprocess.Popen:
+def _start(cmd: list[str], default_sigint=None) -> subprocess.Popen:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     # A session of its own: the signal goes to the whole process group, as a terminal's Ctrl-C does.
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    return subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True, preexec_fn=default_sigint,
+    )  # fmt: skip
 
 
 def _wait_for(predicate, timeout_s: float = 300.0) -> bool:
@@ -55,9 +57,9 @@ def _wait_for(predicate, timeout_s: float = 300.0) -> bool:
     return False
 
 
-def test_ctrl_c_stops_the_pool_with_one_line(tmp_path, cache_dir):
+def test_ctrl_c_stops_the_pool_with_one_line(tmp_path, cache_dir, default_sigint):
     out = tmp_path / "run"
-    proc = _start(_command(out, cache_dir, workers=2, duration_s=30.0, repeats=2))
+    proc = _start(_command(out, cache_dir, workers=2, duration_s=30.0, repeats=2), default_sigint)
     # Both workers are inside a trial once both trial folders exist (made after the initializer).
     started = _wait_for(lambda: len(list(out.glob("trials/*"))) >= 2 or proc.poll() is not None)
     assert started and proc.poll() is None, "the run ended before it could be interrupted"

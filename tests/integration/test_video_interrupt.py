@@ -75,14 +75,17 @@ def test_keyboard_interrupt_in_the_trial_leaves_no_video(tmp_path, cache_dir, mo
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
-def test_signalled_run_leaves_no_half_video(tmp_path, cache_dir, sig):
+def test_signalled_run_leaves_no_half_video(tmp_path, cache_dir, sig, default_sigint):
     out = tmp_path / "run"
     overrides = [a for s in FLAT + ["trial.duration_s=30.0"] for a in ("--set", s)]
     cmd = [
         sys.executable, "-m", "harness", "--cache-dir", str(cache_dir), "run", str(ROOT / "configs" / "flat.yaml"),
         "--out", str(out), "--workers", "1", "--no-trial-plots", "--no-report", *overrides,
     ]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=dict(os.environ, PYTHONUNBUFFERED="1"), start_new_session=True)
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=dict(os.environ, PYTHONUNBUFFERED="1"), start_new_session=True,
+        preexec_fn=default_sigint,
+    )  # fmt: skip
     partial = out / "trials" / "NC_p00_r00" / ".video.partial.webm"
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and not (partial.exists() and partial.stat().st_size > 2000):
