@@ -6,7 +6,8 @@ Figures, all on the default rock pile (configs/rock_pile.yaml):
    world, snake, pose and number of physics steps (settle included on both sides), world
    building excluded from both (also shown included);
 2. cost of one video frame: `VideoRecorder.capture` against one bare `getCameraImage`;
-3. batch throughput: `harness run` with 1 worker against as many workers as cores;
+3. batch throughput: `harness run` with 1 worker against as many workers as cores, on trials
+   as long as a study's (3) and on 5 s trials (3b, where the command's fixed costs show);
 4. peak RSS per trial of a long-lived process against the runner's recycled workers;
 5. real-time factor of a default trial with and without video.
 
@@ -84,8 +85,10 @@ class Plan:
     runs: int  # repeats of every single-process timing (medians over these)
     loop_s: float  # simulated seconds of figure 1 and of the profile
     frames: int  # frames per timing round of figure 2
-    batch_overrides: tuple[str, ...]
+    batch_overrides: tuple[str, ...]  # figure 3: trials like a study's (the target)
     batch_runs: int
+    short_batch_overrides: tuple[str, ...]  # figure 3b: short trials, where the fixed costs show
+    short_batch_runs: int
     memory_overrides: tuple[str, ...]  # must plan >= 40 trials
     rtf_s: float | None  # simulated seconds of figure 5; None = the config's duration
     rtf_runs: int
@@ -96,8 +99,10 @@ FULL = Plan(
     runs=7,
     loop_s=20.0,
     frames=60,
-    batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
-    batch_runs=3,
+    batch_overrides=("trial.duration_s=60", "trial.poses=2", "trial.repeats=1", "controllers=[NC, DS]"),
+    batch_runs=2,
+    short_batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
+    short_batch_runs=3,
     memory_overrides=("trial.duration_s=2", "trial.poses=5", "trial.repeats=2"),
     rtf_s=None,
     rtf_runs=3,
@@ -107,8 +112,10 @@ QUICK = Plan(
     runs=3,
     loop_s=10.0,
     frames=30,
-    batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
-    batch_runs=2,
+    batch_overrides=("trial.duration_s=30", "trial.poses=2", "trial.repeats=1", "controllers=[NC, DS]"),
+    batch_runs=1,
+    short_batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
+    short_batch_runs=2,
     memory_overrides=("trial.duration_s=1", "trial.poses=5", "trial.repeats=2"),
     rtf_s=30.0,
     rtf_runs=2,
@@ -555,6 +562,10 @@ class BatchFigure:
     overrides: tuple[str, ...]
     worker_import_s: float  # a fresh interpreter importing what a worker needs before its first trial
     trimesh_import_s: float  # of which trimesh (and the scipy it pulls in)
+    duration_s: float  # simulated seconds per trial
+
+    def describe(self) -> str:
+        return f"{self.runs[0].trials} trials of {self.duration_s:g} s"
 
     def of(self, workers: int) -> list[BatchRun]:
         return [r for r in self.runs if r.workers == workers]
@@ -610,15 +621,25 @@ def one_batch(ctx: Context, cfg: ExperimentConfig, workers: int) -> BatchRun:
 
 
 def figure_batch(ctx: Context, plan: Plan) -> BatchFigure:
-    cfg = load_experiment(CONFIG, [*ctx.overrides, *plan.batch_overrides])
+    """Figure 3: a batch of trials as long as a study's (the target)."""
+    return batch_figure(ctx, "3", plan.batch_overrides, plan.batch_runs)
+
+
+def figure_short_batch(ctx: Context, plan: Plan) -> BatchFigure:
+    """Figure 3b: the same with 5 s trials, where the command's fixed costs weigh heavily."""
+    return batch_figure(ctx, "3b", plan.short_batch_overrides, plan.short_batch_runs)
+
+
+def batch_figure(ctx: Context, name: str, overrides: Sequence[str], batch_runs: int) -> BatchFigure:
+    cfg = load_experiment(CONFIG, [*ctx.overrides, *overrides])
     trials = len(plan_trials(cfg, video=False))
-    say(f"[3] batch throughput: {trials} trials ({', '.join(plan.batch_overrides)}), 1 vs {ctx.cores} workers, {plan.batch_runs} runs (load {load_average():.2f})")
+    say(f"[{name}] batch throughput: {trials} trials ({', '.join(overrides)}), 1 vs {ctx.cores} workers, {batch_runs} runs (load {load_average():.2f})")
     friction_offsets(cfg, ctx.cache_dir)  # the calibration is cached: warm it outside the timing
     runs: list[BatchRun] = []
-    for run in range(plan.batch_runs):
+    for run in range(batch_runs):
         for workers in rotated([1, ctx.cores], run):
             runs.append(one_batch(ctx, cfg, workers))
-    fig = BatchFigure(runs, plan.batch_overrides, import_seconds(WORKER_MODULES), import_seconds(("trimesh",)))
+    fig = BatchFigure(runs, tuple(overrides), import_seconds(WORKER_MODULES), import_seconds(("trimesh",)), cfg.trial.duration_s)
     say(f"    {fig.rate(1):.1f} trials/min with 1 worker, {fig.rate(ctx.cores):.1f} with {ctx.cores}, speed-up {fig.speedup(ctx.cores):.2f}")
     return fig
 
@@ -818,6 +839,7 @@ class Figures:
     profile: ProfileFigure
     frames: FrameFigure
     batch: BatchFigure
+    short_batch: BatchFigure
     memory: MemoryFigure
     rtf: RtfFigure
     wall_s: float = 0.0
@@ -900,11 +922,15 @@ def batch_dominant(fig: BatchFigure, cores: int) -> str:
 
 def summary_rows(f: Figures) -> list[Row]:
     rows = _rows(f)
-    return [dataclasses.replace(row, busy=f.loads.get(row.figure[0], 0.0)) for row in rows]
+    def busy(row: Row) -> float:
+        name = row.figure.split(".")[0]
+        return f.loads.get(name, f.loads.get(name[0], 0.0))
+
+    return [dataclasses.replace(row, busy=busy(row)) for row in rows]
 
 
 def _rows(f: Figures) -> list[Row]:
-    loop, frames, batch, mem, rtf = f.loop, f.frames, f.batch, f.memory, f.rtf
+    loop, frames, batch, short, mem, rtf = f.loop, f.frames, f.batch, f.short_batch, f.memory, f.rtf
     cores, build = f.ctx.cores, f.ctx.world_build
     harness_loop = f"{median([t.loop_s for t in loop.harness]):.3f} s"
     return [
@@ -928,8 +954,10 @@ def _rows(f: Figures) -> list[Row]:
             f"{TARGET_FRAME_MS:g} ms", frames.ms("bare") / TARGET_FRAME_MS, "<= 1.00", "wall time per frame"),
         Row("2c. TinyRenderer frame / OpenGL frame, same view", f"{frames.ms('tiny'):.2f} ms", f"{frames.ms('bare'):.2f} ms",
             frames.ms("tiny") / frames.ms("bare"), "info"),
-        Row(f"3. batch throughput ({cores} workers / 1 worker)", f"{batch.rate(cores):.1f} trials/min",
+        Row(f"3. batch throughput, {batch.describe()} ({cores} workers / 1 worker)", f"{batch.rate(cores):.1f} trials/min",
             f"{batch.rate(1):.1f} trials/min", batch.speedup(cores), f">= {TARGET_BATCH_SPEEDUP:.1f}", batch_dominant(batch, cores)),
+        Row(f"3b. same, {short.describe()}", f"{short.rate(cores):.1f} trials/min", f"{short.rate(1):.1f} trials/min",
+            short.speedup(cores), "info", batch_dominant(short, cores)),
         Row("4. peak RSS, recycled workers (last / first trial)", f"{mem.recycled.peak_mib(-1):.1f} MiB",
             f"{mem.recycled.peak_mib(0):.1f} MiB", mem.recycled.ratio, f"<= {TARGET_MEMORY_RATIO:.2f}",
             f"growth {mem.recycled.growth_mib_per_trial():.2f} MiB per trial within a worker"),
@@ -970,7 +998,7 @@ def text_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
 
 
 def details(f: Figures) -> str:
-    loop, prof, frames, batch, mem, rtf = f.loop, f.profile, f.frames, f.batch, f.memory, f.rtf
+    loop, prof, frames, batch, short, mem, rtf = f.loop, f.profile, f.frames, f.batch, f.short_batch, f.memory, f.rtf
     cfg = f.ctx.cfg
     out: list[str] = []
     out.append("## 1. Trial loop against a raw PyBullet loop\n")
@@ -1029,18 +1057,22 @@ def details(f: Figures) -> str:
     )
     out.append("## 3. Batch throughput\n")
     out.append(
-        f"`harness run CONFIG --out FRESH_DIR --workers N --no-video --no-trial-plots --no-report` in a fresh interpreter, "
-        f"the config with {', '.join(batch.overrides)}; "
-        "world and calibration cached beforehand; wall = the whole command, from the interpreter's start to its exit.\n"
+        "`harness run CONFIG --out FRESH_DIR --workers N --no-video --no-trial-plots --no-report` in a fresh interpreter; "
+        "world and calibration cached beforehand; wall = the whole command, from the interpreter's start to its exit. "
+        f"Figure 3 (the target): {batch.describe()}, as long as a study's shortest trials; figure 3b: {short.describe()}, "
+        "where the command's fixed costs (imports, fork server, cache checks, tables and plot) weigh heavily.\n"
     )
-    out.append(markdown_table(
-        ("workers", "trials", "wall s", "trials/min", "sum of trial walls s", "failed"),
-        [(str(r.workers), str(r.trials), f"{r.wall_s:.2f}", f"{r.per_minute:.1f}", f"{r.busy_s:.2f}", str(r.failed)) for r in batch.runs],
-    ))
+    for name, fig in (("3", batch), ("3b", short)):
+        out.append(f"{name}: the config with {', '.join(fig.overrides)}.\n")
+        out.append(markdown_table(
+            ("workers", "trials", "wall s", "trials/min", "sum of trial walls s", "failed"),
+            [(str(r.workers), str(r.trials), f"{r.wall_s:.2f}", f"{r.per_minute:.1f}", f"{r.busy_s:.2f}", str(r.failed)) for r in fig.runs],
+        ))
+        out.append("")
     out.append(
         f"\nA fresh interpreter takes {batch.worker_import_s:.2f} s to import what a worker needs before its first trial "
         f"({', '.join(WORKER_MODULES)}; median of 3, less a bare interpreter's start). Trimesh and the scipy modules it "
-        f"pulls in ({batch.trimesh_import_s:.2f} s more) are not among them: they are imported only when a world is built. "
+        f"pulls in ({batch.trimesh_import_s:.2f} s more) are not among them: they are imported only when a pile is generated. "
         "Local workers are forks of a fork server that paid these imports and numba's set-up once (`experiment/warm.py`); "
         "a recycled worker is a new fork.\n"
     )
@@ -1148,6 +1180,7 @@ def run(plan: Plan, cache_dir: Path, work_dir: Path, overrides: Sequence[str] = 
         profile=measured("1 (profile)", figure_profile),
         frames=measured("2", figure_frames),
         batch=measured("3", figure_batch),
+        short_batch=measured("3b", figure_short_batch),
         memory=measured("4", figure_memory),
         rtf=measured("5", figure_rtf),
     )

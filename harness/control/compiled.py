@@ -175,7 +175,6 @@ class CompiledLaw:
 
 
 # --------------------------------------------------------------------------- kernel ---
-@njit(cache=True)
 def _next_mode(fp, ip, mode, absition):  # pragma: no cover (compiled)
     """DS switching of one window or region (compliance._next_mode); other filters: fixed."""
     if ip[_FILTER] != _DS:
@@ -194,7 +193,9 @@ def _next_mode(fp, ip, mode, absition):  # pragma: no cover (compiled)
     return mode
 
 
-@njit(cache=True)
+_next_mode = njit(cache=True)(_next_mode)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
+
+
 def _advance(fp, ip, ids, amp, rate, absition, mode, next_id, t):  # pragma: no cover (compiled)
     """compliance._advance_windows in place: drop windows past the tail, births at the head."""
     if not ip[_TRAVEL]:
@@ -218,7 +219,9 @@ def _advance(fp, ip, ids, amp, rate, absition, mode, next_id, t):  # pragma: no 
     return next_id
 
 
-@njit(cache=True)
+_advance = njit(cache=True)(_advance)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
+
+
 def _shapes(fp, ip, s, eta_s, ids, t, w, wave):  # pragma: no cover (compiled)
     """Window weights w (slots, J) and wave (J,) at time t (compliance._weights, _wave)."""
     length, c, negative_slope = fp[_LENGTH], ip[_C], -fp[_SLOPE]
@@ -251,14 +254,18 @@ def _shapes(fp, ip, s, eta_s, ids, t, w, wave):  # pragma: no cover (compiled)
         wave[q] = math.sin(eta_s[q] - omega_t + phase)
 
 
-@njit(cache=True)
+_shapes = njit(cache=True)(_shapes)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
+
+
 def _wave_position(fp, t):  # pragma: no cover (compiled)
     u = fp[_SPEED] * t / fp[_LENGTH]
     n = math.floor(u)
     return int(n), u - n
 
 
-@njit(cache=True)
+_wave_position = njit(cache=True)(_wave_position)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
+
+
 def _amp_of(ids, amp, slots, window):  # pragma: no cover (compiled)
     for k in range(slots):
         if window >= 0 and ids[k] == window:
@@ -266,7 +273,9 @@ def _amp_of(ids, amp, slots, window):  # pragma: no cover (compiled)
     return 0.0
 
 
-@njit(cache=True)
+_amp_of = njit(cache=True)(_amp_of)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
+
+
 def _plane(fp, ip, f, i, t, dt, tau, theta):  # pragma: no cover (compiled)
     """One enabled plane's step, in place on its (copied) state rows f, i; writes its
     set-points into theta."""
@@ -353,7 +362,9 @@ def _plane(fp, ip, f, i, t, dt, tau, theta):  # pragma: no cover (compiled)
         theta[joints[q]] = th
 
 
-@njit(cache=True)
+_plane = njit(cache=True)(_plane)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
+
+
 def step_arrays(fp, ip, n_joints, floats, ints, t, dt, tau):  # pragma: no cover (compiled)
     """`CompiledLaw.step` on the bare arrays (for compiled callers): the new state's floats and
     ints and the set-points (n_joints,); the arguments are not written."""
@@ -363,3 +374,6 @@ def step_arrays(fp, ip, n_joints, floats, ints, t, dt, tau):  # pragma: no cover
         if ip[p, _ENABLED]:
             _plane(fp[p], ip[p], f[p], i[p], t, dt, tau, theta)
     return f, i, theta
+
+
+step_arrays = njit(cache=True)(step_arrays)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)

@@ -55,7 +55,6 @@ class Chain:
         )
 
 
-@njit(cache=True)
 def points(state, joint_x, lateral, centre_x, com_x, centres, coms, speeds):  # pragma: no cover (compiled)
     """The chain's kinematics (module docstring) into centres (N + 1, 3) [m], coms (N + 1, 3) [m]
     and speeds (N + 1,) [m/s] (the centre-of-mass speeds), base first. state = (base position
@@ -99,7 +98,9 @@ def points(state, joint_x, lateral, centre_x, com_x, centres, coms, speeds):  # 
         centres[k + 1, 0], centres[k + 1, 1], centres[k + 1, 2] = ox + e * ax, oy + e * ay, oz + e * az
 
 
-@njit(cache=True)
+points = njit(cache=True)(points)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
+
+
 def reduce(centres, speeds):  # pragma: no cover (compiled)
     """(centroid x, y, z [m], top speed [m/s], farthest planar distance of a centre from the
     world's z axis [m], lowest centre z [m], sum of the speeds [m/s]) of `points`' output."""
@@ -119,13 +120,19 @@ def reduce(centres, speeds):  # pragma: no cover (compiled)
         total += speeds[k]
         if speeds[k] > top:
             top = speeds[k]
-    return sx / m, sy / m, sz / m, top, math.sqrt(farthest), lowest, total
+    far = math.sqrt(farthest) if farthest >= 0.0 else math.nan  # no centre compared: NaN, also uncompiled
+    return sx / m, sy / m, sz / m, top, far, lowest, total
 
 
-@njit(cache=True)
+reduce = njit(cache=True)(reduce)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
+
+
 def motion(state, joint_x, lateral, centre_x, com_x):  # pragma: no cover (compiled)
     """`points` reduced (`reduce`)."""
     m = joint_x.size + 1
     centres, coms, speeds = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
     points(state, joint_x, lateral, centre_x, com_x, centres, coms, speeds)
     return reduce(centres, speeds)
+
+
+motion = njit(cache=True)(motion)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)

@@ -77,7 +77,6 @@ class TorqueSensor:
         return estimate
 
 
-@njit(cache=True)
 def filter_reading(bias, tau_motor, noise, has_noise, estimate, alpha, primed, out):  # pragma: no cover (compiled)
     """out = tau_ext of one reading: raw = bias - (tau_motor + noise) (bias - tau_motor without
     noise), then, once primed, estimate + (raw - estimate) alpha (the low-pass). Element by
@@ -85,3 +84,6 @@ def filter_reading(bias, tau_motor, noise, has_noise, estimate, alpha, primed, o
     for i in range(tau_motor.size):
         raw = bias[i] - (tau_motor[i] + noise[i]) if has_noise else bias[i] - tau_motor[i]
         out[i] = estimate[i] + (raw - estimate[i]) * alpha if primed else raw
+
+
+filter_reading = njit(cache=True)(filter_reading)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)

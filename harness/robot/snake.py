@@ -224,7 +224,6 @@ class Snake:
         return Motion((x, y, z), top, farthest, lowest, total)
 
 
-@njit(cache=True)
 def slew_limit(target, previous, step, limit, dt, sent, rates):  # pragma: no cover (compiled)
     """sent = clip(previous + clip(target - previous, -step, step), -limit, limit) and rates =
     (sent - previous) / dt, element by element, in np.clip's operations and order (maximum,
@@ -244,6 +243,9 @@ def slew_limit(target, previous, step, limit, dt, sent, rates):  # pragma: no co
             x = limit
         sent[i] = x
         rates[i] = (x - before) / dt
+
+
+slew_limit = njit(cache=True)(slew_limit)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
 
 
 class Motion(NamedTuple):

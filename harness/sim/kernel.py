@@ -75,7 +75,6 @@ class Layout:
         return HEAD + 4 * self.joints + self.law_floats
 
 
-@njit(cache=True)
 def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law_fp, law_ip, law_f, law_i, sent, rates, log_f, log_i):  # pragma: no cover (compiled)
     """One control step's numbers (module docstring). Returns (centroid x, y, z, top link speed,
     farthest planar distance of a centre, lowest centre z, max |q|, max |qd|, a sum of all the
@@ -124,6 +123,9 @@ def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law
     previous = sent.copy()
     slew_limit(theta, previous, scalars[1], scalars[2], dt, sent, rates)
     return cx, cy, cz, top, farthest, lowest, q_max, qd_max, total
+
+
+step = njit(cache=True)(step)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
 
 
 def inputs(snake: SnakeConfig, alpha: float, dt: float) -> tuple[np.ndarray, np.ndarray]:

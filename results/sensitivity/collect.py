@@ -22,6 +22,7 @@ above zero and DS has the highest mean of the four controllers.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import sys
 from collections import defaultdict
@@ -259,6 +260,19 @@ def window_follow_up() -> list[str]:
     return lines
 
 
+def provenance() -> list[str]:
+    """Which code ran each folder (its manifest: commit, `+dirty` for uncommitted changes, and when)."""
+    lines = ["## Provenance", "", "| folder | code (git commit) | trials | finished |", "|---|---|---:|---|"]
+    for name in (*ORDER, "confirmation", "confirmation_window"):
+        path = HERE / name / "manifest.json"
+        if path.exists():
+            m = json.loads(path.read_text(encoding="utf-8"))
+            commit = str(m.get("git_commit") or "unknown")
+            short = commit[:7] + ("+dirty" if commit.endswith("+dirty") else "")
+            lines.append(f"| {name} | `{short}` | {m.get('trials', {}).get('in_table', '?')} | {str(m.get('finished', '?'))[:16]} |")
+    return lines
+
+
 def main() -> int:
     rows = [r for name in ORDER for r in sweep_rows(name)]
     missing = [name for name in ORDER if not (HERE / name / "points.csv").exists()]
@@ -291,6 +305,7 @@ def main() -> int:
     confirmed = confirmation()
     if confirmed:
         out += ["", *confirmed]
+    out += ["", *provenance()]
     (HERE / "study.md").write_text("\n".join(out) + "\n", encoding="utf-8")
     print("\n".join(out[-3:]))
     return 0

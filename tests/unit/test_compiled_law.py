@@ -75,6 +75,10 @@ def compare(params, steps, seed):
             np.testing.assert_allclose(
                 np.array([getattr(x, name) for x in mine]), np.array([getattr(x, name) for x in ref]), err_msg=name, **close
             )
+        for x, y in ((mine[0], ref[0]), (mine[-1], ref[-1])):  # the reference's types, not only its values
+            assert x.mode.dtype == y.mode.dtype and x.window_id.dtype == y.window_id.dtype
+            assert (x.region_mode is None) == (y.region_mode is None)
+            assert x.region_mode is None or x.region_mode.dtype == y.region_mode.dtype
         if ref[0].region_absition is None:
             assert all(x.region_absition is None for x in mine)
         else:
@@ -126,3 +130,17 @@ def test_compiled_law_passes_nan_like_the_reference():
     np.testing.assert_array_equal(np.isnan(theta), np.isnan(ref_theta))
     assert np.isnan(theta).any()
     np.testing.assert_array_equal(np.isnan(state.amp[0, : fast.slots[0]]), np.isnan(ref_state.lateral.amp))
+
+
+@pytest.mark.parametrize("option", ["default", "region"])
+def test_compiled_state_has_region_columns_only_under_region_scope(option):
+    # rows of S slots and R regions (LawState): R = the plane's regions under region scope, else
+    # one padding column; the law's logged state is these arrays
+    params = make("DS", option, "robot")
+    fast = CompiledLaw.of(params)
+    regions = (params.lateral.n0, params.dorsal.n0) if option == "region" else (0, 0)
+    assert fast.regions == regions
+    s, r = max(fast.slots), max(1, *regions)
+    state = fast.init()
+    assert state.floats.shape == (2, 3 * s + r) and state.ints.shape == (2, 2 * s + 1 + r)
+    assert state.ints.dtype == np.int64 and state.floats.dtype == np.float64

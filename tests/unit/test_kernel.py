@@ -60,6 +60,7 @@ def test_kernel_step_is_its_parts_to_the_bit(noise):
     sensor_cfg = SensorConfig(noise_std_nm=noise, bias_std_nm=0.02, filter_time_constant_s=0.05)
     params, law, state, chain, geometry, scalars, sensor, twin = setup(3, sensor_cfg)
     rng = np.random.default_rng(17)
+    junk = np.random.default_rng(5)  # the noise input when flags say there is none: it must be ignored
     steps = 200
     layout = kernel.Layout(N, state.floats.size, state.ints.size)
     log_f, log_i = np.zeros((steps, layout.width)), np.zeros((steps, state.ints.size), dtype=np.int64)
@@ -74,7 +75,7 @@ def test_kernel_step_is_its_parts_to_the_bit(noise):
         noise_row = sensor.next_noise()
         flags = primed if noise_row is None else primed | 2
         out = kernel.step(
-            k, t, state.t, r, geometry, scalars, flags, sensor.bias, estimate, np.zeros(N) if noise_row is None else noise_row,
+            k, t, state.t, r, geometry, scalars, flags, sensor.bias, estimate, junk.normal(0.0, 1.0, N) if noise_row is None else noise_row,
             law.fp, law.ip, law_f, law_i, sent, rates, log_f, log_i,
         )  # fmt: skip
         primed = 1

@@ -14,7 +14,7 @@ import pytest
 from harness.config.schema import SnakeConfig
 from harness.core.bullet import pybullet
 from harness.robot.snake import Snake, _cross, _rotate, heading_quaternion
-from harness.robot.kinematics import Chain
+from harness.robot.kinematics import Chain, points, reduce
 from harness.robot.kinematics import motion as chain_motion
 from harness.robot.urdf import link_centres, link_lengths, link_masses, urdf_number
 
@@ -339,6 +339,33 @@ def test_chain_motion_against_transforms_and_finite_differences():
         assert m[6] == pytest.approx(speeds.sum(), rel=1e-6)
         assert m[4] == pytest.approx(np.sqrt((centres[:, :2] ** 2).sum(axis=1).max()), rel=1e-12)
         assert m[5] == pytest.approx(centres[:, 2].min(), rel=1e-12, abs=1e-12)
+
+
+def test_chain_points_against_transforms():
+    # every link's centre and centre of mass, base first, as the 4x4 transforms place them
+    cfg = SnakeConfig(modules=5)
+    rng = np.random.default_rng(22)
+    for _ in range(5):
+        base, orn = rng.normal(0.0, 1.0, 3), rng.normal(size=4)
+        orn /= np.linalg.norm(orn)
+        q = rng.uniform(-1.5, 1.5, cfg.modules)
+        state = np.concatenate([base, orn, np.zeros(6), q, np.zeros(cfg.modules)])
+        centres, coms, speeds = np.full((6, 3), np.nan), np.full((6, 3), np.nan), np.full(6, np.nan)
+        points(state, *_chain(cfg), centres, coms, speeds)
+        want_centres, want_coms = _points(cfg, base, _quat_matrix(orn), q)
+        np.testing.assert_allclose(centres, want_centres, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(coms, want_coms, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(speeds, np.zeros(6))  # at rest
+
+
+def test_chain_reduce_edge_cases():
+    # every centre on the world's z axis: farthest 0 (not NaN); a NaN base speed makes the top speed NaN
+    centres = np.array([[0.0, 0.0, 0.3], [0.0, 0.0, 0.2], [0.0, 0.0, 0.1]])
+    out = reduce(centres, np.array([1.0, 2.0, 3.0]))
+    assert out == pytest.approx((0.0, 0.0, 0.2, 3.0, 0.0, 0.1, 6.0), rel=1e-12, abs=1e-15)
+    assert math.isnan(reduce(centres, np.array([math.nan, 2.0, 3.0]))[3])
+    out = reduce(np.full((3, 3), np.nan), np.array([1.0, 2.0, 3.0]))
+    assert math.isnan(out[4]) and out[5] == math.inf  # no centre compared: no distance, no lowest
 
 
 def _axis_angle(axis, angle):
