@@ -43,7 +43,7 @@ from harness.core.errors import HarnessError
 from harness.core.seeds import trial_seeds, world_seed
 from harness.experiment.executors import TRIAL_PRELOAD, JobFailed, SerialExecutor, make_executor, start_workers_early
 from harness.experiment.lock import FolderLock, folder_exclusive
-from harness.experiment.plan import Shard, TrialSpec, check_same_experiment, config_hash, is_finished, manifest_name, plan_trials
+from harness.experiment.plan import RECORD_VERSION, Shard, TrialSpec, check_same_experiment, config_hash, is_finished, manifest_name, plan_trials
 from harness.experiment.plots import absition_plot
 from harness.experiment.prepare import prepare_world
 from harness.experiment.progress import ProgressLine
@@ -269,9 +269,11 @@ def now_text() -> str:
 
 
 def common_manifest(started: str, workers: int, shard: Shard | None) -> dict:
-    """The manifest fields of every run and sweep: code, versions, host, times, shard, argv."""
+    """The manifest fields of every run and sweep: code (commit and trial record version),
+    versions, host, times, shard, argv."""
     return {
         "git_commit": _git_commit(),
+        "record_version": RECORD_VERSION,
         "versions": _versions(),
         "host": _host(),
         "started": started,

@@ -16,7 +16,12 @@ limit, self-collisions). Then it applies the rule declared in README.md, mechani
 
 And it reads the declared confirmation (`confirmation/points.csv`, README.md, "The
 confirmation"): confirmed when, on each of its pile seeds, DS - NC has its 95 % interval wholly
-above zero and DS has the highest mean of the four controllers.
+above zero and DS has the highest mean of the four controllers; with no pick it ran today's
+defaults and is reported. A confirmation folder that ran another setting than the rule's outcome,
+or another trial record version than the study, is shown as a record with no verdict. The
+follow-ups (`confirmation_window/`, `confirmation_region/`: DS alone with the other absition
+scope) are paired with it when their record versions agree. The provenance table names the
+commit and record version of every folder.
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
+import subprocess
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -108,6 +115,7 @@ def sweep_rows(name: str) -> list[dict]:
                 "world": "pile" if name.endswith("_pile") else "pegs",
                 "controller": p["controller"],
                 "changed": len(changed),
+                "values": {k: _parse(p[k]) for k in changed},
                 "nc": _float(next(q["mean"] for q in points if q["point_id"] == p["point_id"] and q["controller"] == p["reference"])),
                 "mean": _float(p["mean"]),
                 "diff": _float(p["diff_mean"]),
@@ -160,18 +168,43 @@ CONFIRMATION = "confirmation"
 CONTROLLERS = ("NC", "PDC", "NDC", "DS")
 
 
-def confirmation() -> list[str]:
-    """The confirmation's table and verdict (markdown lines); empty before it has run."""
+DESIGN_KEYS = {"controllers", "trial.poses", "trial.repeats", "trial.duration_s", "video.enabled"}
+"""Keys a confirmation sweep sets for the paper's design; any other key it sets is the pick."""
+FOLLOW_UPS = ("confirmation_window", "confirmation_region")
+"""Exploratory follow-ups: DS alone on the confirmation's piles, with the other absition scope."""
+
+
+def _sweep_set(name: str) -> dict:
+    import yaml
+
+    spec = yaml.safe_load((HERE / name / "sweep.resolved.yaml").read_text(encoding="utf-8"))
+    return dict(spec.get("set") or {})
+
+
+def _scope(name: str) -> str:
+    return str(_sweep_set(name).get("controller.lateral.absition_scope", "window"))
+
+
+def confirmation(chosen: dict | None, study_version: int | None) -> list[str]:
+    """The confirmation's table and verdict (markdown lines); empty before it has run. `chosen`
+    is the rule's pick from the study (None: no pick), `study_version` the study's record version:
+    a confirmation folder that ran another setting or another record version is shown as a
+    record, with no verdict."""
     path = HERE / CONFIRMATION / "points.csv"
     if not path.exists():
         return []
     with path.open(newline="", encoding="utf-8") as handle:
         rows = list(csv.DictReader(handle))
+    tested = {k: v for k, v in _sweep_set(CONFIRMATION).items() if k not in DESIGN_KEYS}
+    wanted = {} if chosen is None else dict(chosen["values"])
+    version = record_version(CONFIRMATION)
+    current = version == study_version and all(_same(_parse(str(tested.get(k))), v) for k, v in wanted.items()) and set(tested) == set(wanted)
+    what = ", ".join(f"{k}={v}" for k, v in tested.items()) or "today's defaults"
     by_seed: dict[str, dict[str, dict]] = defaultdict(dict)
     for row in rows:
         by_seed[row["world.seed"]][row["controller"]] = row
     lines = [
-        "| world seed | NC | PDC | NDC | DS | DS - NC [95 % CI], wins | PDC - NC | NDC - NC | trials ok / failed | confirmed on this seed |",
+        "| world seed | NC | PDC | NDC | DS | DS - NC [95 % CI], wins | PDC - NC | NDC - NC | trials ok / failed | DS ahead, clear of NC and fastest |",
         "|---|---:|---:|---:|---:|---|---|---|---:|---|",
     ]
     verdicts = []
@@ -202,17 +235,27 @@ def confirmation() -> list[str]:
             f"| {seed} | {mean['NC']:.2f} | {mean['PDC']:.2f} | {mean['NDC']:.2f} | {mean['DS']:.2f} | {diff('DS')} | "
             f"{diff('PDC')} | {diff('NDC')} | {n_ok} / {n_failed} | {why} |"
         )
-    confirmed = len(verdicts) == 2 and all(verdicts)
+    if not current:
+        verdict = (
+            f"**This folder is a record, not today's confirmation:** it ran {what} at record version {version}; the study "
+            f"at record version {study_version} gives "
+            + (f"the pick {chosen['sweep']}: {chosen['point']}" if chosen else "no pick (rule, step 4: today's defaults)")
+            + ", so the declared confirmation has to run again with that (`sweeps/confirmation.yaml`, `--fresh`)."
+        )
+    elif chosen is None:
+        verdict = "**No pick to confirm: today's defaults on the fresh piles, reported as declared.**"
+    else:
+        verdict = "**The pick is confirmed.**" if len(verdicts) == 2 and all(verdicts) else "**The pick is not confirmed: today's defaults stay.**"
     return [
         "## The confirmation",
         "",
-        "The pick on the two declared fresh pile seeds, 5 poses x 4 repeats x 120 s, all four controllers "
-        f"(`{CONFIRMATION}/`, sweep file `sweeps/confirmation.yaml`). Velocities in body lengths per minute.",
+        f"{what} on the two declared fresh pile seeds, 5 poses x 4 repeats x 120 s, all four controllers, record version "
+        f"{version} (`{CONFIRMATION}/`, sweep file `sweeps/confirmation.yaml`). Velocities in body lengths per minute.",
         "",
         *lines,
         "",
-        "**The pick is confirmed.**" if confirmed else "**The pick is not confirmed: today's defaults stay.**",
-        *window_follow_up(),
+        verdict,
+        *[line for name in FOLLOW_UPS for line in follow_up(name)],
     ]
 
 
@@ -226,32 +269,35 @@ def _velocities(path: Path, controller: str) -> dict[str, dict[tuple[int, int], 
     return out
 
 
-def window_follow_up() -> list[str]:
-    """The exploratory follow-up (`confirmation_window/`): DS with today's reading on the
-    confirmation's piles, paired with the confirmation's NC and DS (region) trials."""
-    path = HERE / "confirmation_window" / "trials.csv"
+def follow_up(name: str) -> list[str]:
+    """An exploratory follow-up (not declared): DS with the other absition scope on the
+    confirmation's piles, paired with the confirmation's NC and DS trials of the same record version."""
+    path = HERE / name / "trials.csv"
     if not path.exists():
         return []
     from harness.experiment.stats import compare_pair  # the harness's own paired bootstrap
 
-    window = _velocities(path, "DS")
+    mine, theirs = _scope(name), _scope(CONFIRMATION)
+    version, their_version = record_version(name), record_version(CONFIRMATION)
+    head = ["", f"### Follow-up (exploratory, not declared): DS with absition scope `{mine}` on the same piles ({name}/)", ""]
+    if version != their_version:
+        return head + [f"Not paired: it ran at record version {version}, the confirmation at {their_version}."]
+    follow = _velocities(path, "DS")
     nc = _velocities(HERE / CONFIRMATION / "trials.csv", "NC")
-    region = _velocities(HERE / CONFIRMATION / "trials.csv", "DS")
-    lines = [
-        "",
-        "### Follow-up (exploratory, not declared): DS with today's reading on the same piles",
-        "",
+    ds = _velocities(HERE / CONFIRMATION / "trials.csv", "DS")
+    lines = head + [
         "NC, PDC and NDC never read the absition, so their trials under either scope are the same to the bit; DS with "
-        "absition scope `window` (today's default) ran on the same poses, repeats and noise (`confirmation_window/`) and "
-        "is paired here with the confirmation's trials.",
+        f"absition scope `{mine}` ran on the same poses, repeats and noise and is paired here with the confirmation's trials "
+        f"(its DS ran scope `{theirs}`).",
         "",
-        "| world seed | DS (window) | DS (window) - NC [95 % CI], wins | DS (region) - DS (window) [95 % CI], wins |",
+        f"| world seed | DS ({mine}) | DS ({mine}) - NC [95 % CI], wins | DS (region) - DS (window) [95 % CI], wins |",
         "|---|---:|---|---|",
     ]
-    for seed in sorted(window, key=int):
-        vs_nc = compare_pair("DS", "NC", window[seed], nc[seed])
-        vs_window = compare_pair("DS", "DS_window", region[seed], window[seed])
-        mean = sum(window[seed].values()) / len(window[seed])
+    for seed in sorted(follow, key=int):
+        vs_nc = compare_pair("DS", "NC", follow[seed], nc[seed])
+        region, window = (ds[seed], follow[seed]) if theirs == "region" else (follow[seed], ds[seed])
+        vs_window = compare_pair("DS", "DS_window", region, window)
+        mean = sum(follow[seed].values()) / len(follow[seed])
         lines.append(
             f"| {seed} | {mean:.2f} | {_signed(vs_nc.diff_mean)} [{_signed(vs_nc.diff_ci_low)}, {_signed(vs_nc.diff_ci_high)}], "
             f"{vs_nc.wins}/{vs_nc.paired_n} | {_signed(vs_window.diff_mean)} [{_signed(vs_window.diff_ci_low)}, "
@@ -260,16 +306,56 @@ def window_follow_up() -> list[str]:
     return lines
 
 
+def _manifest(name: str) -> dict:
+    path = HERE / name / "manifest.json"
+    return json.loads(path.read_text(encoding="utf-8")) if path.exists() else {}
+
+
+def record_version(name: str) -> int | None:
+    """The trial record version a folder ran at (`RECORD_VERSION` in `harness/experiment/plan.py`):
+    its manifest's `record_version`, or, for manifests written before they held it, the value in
+    the source of the commit the manifest names (None when neither is known)."""
+    m = _manifest(name)
+    if "record_version" in m:
+        return int(m["record_version"])
+    commit = str(m.get("git_commit") or "").removesuffix("+dirty")
+    for source in ("harness/experiment/plan.py", "harness/batch/plan.py"):
+        try:
+            text = subprocess.run(["git", "show", f"{commit}:{source}"], cwd=ROOT, capture_output=True, text=True, timeout=10).stdout
+        except (OSError, subprocess.SubprocessError):
+            return None
+        found = re.search(r"^RECORD_VERSION = (\d+)", text, re.M)
+        if commit and found:
+            return int(found.group(1))
+    return None
+
+
+def today_version() -> int:
+    sys.path.insert(0, str(ROOT))
+    from harness.experiment.plan import RECORD_VERSION
+
+    return RECORD_VERSION
+
+
 def provenance() -> list[str]:
     """Which code ran each folder (its manifest: commit, `+dirty` for uncommitted changes, and when)."""
-    lines = ["## Provenance", "", "| folder | code (git commit) | trials | finished |", "|---|---|---:|---|"]
-    for name in (*ORDER, "confirmation", "confirmation_window"):
-        path = HERE / name / "manifest.json"
-        if path.exists():
-            m = json.loads(path.read_text(encoding="utf-8"))
+    today = today_version()
+    lines = [
+        "## Provenance",
+        "",
+        f"Trials of different record versions do not mix (today's code writes version {today}: `RECORD_VERSION`).",
+        "",
+        "| folder | code (git commit) | record version | trials | finished |",
+        "|---|---|---:|---:|---|",
+    ]
+    for name in (*ORDER, CONFIRMATION, *FOLLOW_UPS):
+        m = _manifest(name)
+        if m:
             commit = str(m.get("git_commit") or "unknown")
             short = commit[:7] + ("+dirty" if commit.endswith("+dirty") else "")
-            lines.append(f"| {name} | `{short}` | {m.get('trials', {}).get('in_table', '?')} | {str(m.get('finished', '?'))[:16]} |")
+            version = record_version(name)
+            mark = "" if version == today else " (not today's)"
+            lines.append(f"| {name} | `{short}` | {version if version is not None else '?'}{mark} | {m.get('trials', {}).get('in_table', '?')} | {str(m.get('finished', '?'))[:16]} |")
     return lines
 
 
@@ -302,7 +388,7 @@ def main() -> int:
         late = [name for name in missing if name in ELIGIBLE]
         out += ["", f"Sweeps not run yet: {', '.join(missing)}; "
                 + (f"the rule is final only once {', '.join(late)} ha(s) run." if late else "none of them is eligible, so the rule's outcome stands.")]
-    confirmed = confirmation()
+    confirmed = confirmation(chosen, record_version("readings_pile"))
     if confirmed:
         out += ["", *confirmed]
     out += ["", *provenance()]

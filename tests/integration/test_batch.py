@@ -18,6 +18,7 @@ import yaml
 from harness.experiment.batch import plan_trials, run_batch
 from harness.commands.cli import main
 from harness.config.load import load_experiment
+from harness.experiment.plan import RECORD_VERSION
 from harness.experiment.tables import TRIAL_COLUMNS
 
 pytestmark = pytest.mark.sim
@@ -60,6 +61,7 @@ def test_end_to_end_outputs(first_batch):
     for name in ("config.resolved.yaml", "manifest.json", "trials.csv", "summary.csv", "summary.md", "fig5_velocity.png"):
         assert (out / name).is_file(), name
     manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["record_version"] == RECORD_VERSION
     for key in ("git_commit", "versions", "host", "started", "finished", "trials", "friction_offsets"):
         assert key in manifest
     assert manifest["trials"]["planned"] == 4 and manifest["trials"]["ok"] == 4
