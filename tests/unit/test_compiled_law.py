@@ -35,28 +35,28 @@ SHAPES = {
 }
 
 
-def make(filter_name, option, shape):
+def make(filter_name, option, shape, snake=None):
     lat, dor = SHAPES[shape]
     controller = ControllerConfig(
         lateral=PlaneConfig(**{**OPTIONS[option], **lat}), dorsal=DorsalPlaneConfig(**{**OPTIONS[option], **dor})
     )
-    return controller_params(SnakeConfig(), controller, filter_name, DT, (0.02, -0.01))
+    return controller_params(snake or SnakeConfig(), controller, filter_name, DT, (0.02, -0.01))
 
 
-def torques(steps, n, seed):
+def torques(steps, n, seed, scale=1.0):
     """Slowly varying torques with bursts, so DS windows leave and re-enter NC [N m]."""
     rng = np.random.default_rng(seed)
     t = np.arange(steps)[:, None] * DT
     slow = 1.5 * np.sin(0.4 * t + rng.uniform(0, 2 * np.pi, n)) + 0.8 * np.sin(1.3 * t + rng.uniform(0, 2 * np.pi, n))
-    return 6.0 * (slow + rng.normal(0.0, 0.5, (steps, n)))
+    return 6.0 * scale * (slow + rng.normal(0.0, 0.5, (steps, n)))
 
 
-def compare(params, steps, seed):
+def compare(params, steps, seed, scale=1.0):
     """Run both laws; returns the modes the compiled law visited."""
     fast = CompiledLaw.of(params)
     ref_state, state = law.init_controller(params), fast.init()
     got, want = [], []
-    for tau in torques(steps, params.n_joints, seed):
+    for tau in torques(steps, params.n_joints, seed, scale):
         ref_state, ref_theta = law.step(params, ref_state, tau)
         state, theta = fast.step(state, tau)
         planes = [state.plane(p, fast.slots[p]) for p in (0, 1)]
@@ -144,3 +144,18 @@ def test_compiled_state_has_region_columns_only_under_region_scope(option):
     state = fast.init()
     assert state.floats.shape == (2, 3 * s + r) and state.ints.shape == (2, 2 * s + 1 + r)
     assert state.ints.dtype == np.int64 and state.floats.dtype == np.float64
+
+
+@pytest.mark.parametrize("filter_name", ["NDC", "DS"])
+@pytest.mark.parametrize("option", ["curvature", "all"])
+def test_compiled_law_matches_reference_under_strong_torques(filter_name, option):
+    # torques five times the others': amplitudes pressed through zero under the curvature sense
+    compare(make(filter_name, option, "robot"), 600, seed=13, scale=5.0)
+
+
+def test_compiled_law_clips_like_the_reference_at_a_small_joint_limit():
+    # a joint range of +-0.3 rad, below A0 = pi/5: the set-points are clipped at every step
+    params = make("DS", "default", "robot", SnakeConfig(joint_limit_rad=0.3))
+    compare(params, 300, seed=5)
+    theta = CompiledLaw.of(params).step(CompiledLaw.of(params).init(), np.zeros(params.n_joints))[1]
+    assert np.abs(theta).max() == pytest.approx(0.3) and np.abs(theta).max() <= 0.3
