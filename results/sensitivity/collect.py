@@ -27,6 +27,7 @@ commit and record version of every folder.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import re
@@ -311,6 +312,7 @@ def _manifest(name: str) -> dict:
     return json.loads(path.read_text(encoding="utf-8")) if path.exists() else {}
 
 
+@functools.cache
 def record_version(name: str) -> int | None:
     """The trial record version a folder ran at (`RECORD_VERSION` in `harness/experiment/plan.py`):
     its manifest's `record_version`, or, for manifests written before they held it, the value in
@@ -319,13 +321,15 @@ def record_version(name: str) -> int | None:
     if "record_version" in m:
         return int(m["record_version"])
     commit = str(m.get("git_commit") or "").removesuffix("+dirty")
+    if not commit:
+        return None
     for source in ("harness/experiment/plan.py", "harness/batch/plan.py"):
         try:
             text = subprocess.run(["git", "show", f"{commit}:{source}"], cwd=ROOT, capture_output=True, text=True, timeout=10).stdout
         except (OSError, subprocess.SubprocessError):
             return None
         found = re.search(r"^RECORD_VERSION = (\d+)", text, re.M)
-        if commit and found:
+        if found:
             return int(found.group(1))
     return None
 
