@@ -89,6 +89,7 @@ class Plan:
     batch_runs: int
     short_batch_overrides: tuple[str, ...]  # figure 3b: short trials, where the fixed costs show
     short_batch_runs: int
+    side_by_side_runs: int  # figure 3c: rounds of one loop alone against one per core at once
     memory_overrides: tuple[str, ...]  # must plan >= 40 trials
     rtf_s: float | None  # simulated seconds of figure 5; None = the config's duration
     rtf_runs: int
@@ -103,6 +104,7 @@ FULL = Plan(
     batch_runs=2,
     short_batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
     short_batch_runs=3,
+    side_by_side_runs=5,
     memory_overrides=("trial.duration_s=2", "trial.poses=5", "trial.repeats=2"),
     rtf_s=None,
     rtf_runs=3,
@@ -116,6 +118,7 @@ QUICK = Plan(
     batch_runs=1,
     short_batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
     short_batch_runs=2,
+    side_by_side_runs=2,
     memory_overrides=("trial.duration_s=1", "trial.poses=5", "trial.repeats=2"),
     rtf_s=30.0,
     rtf_runs=2,
@@ -644,6 +647,92 @@ def batch_figure(ctx: Context, name: str, overrides: Sequence[str], batch_runs: 
     return fig
 
 
+# ------------------------------------------------ figure 3c: the machine's ceiling on figure 3 ---
+PYTHON_LOOP_ITERATIONS = 10_000_000
+"""Iterations of the pure-Python loop of figure 3c (a few seconds; no memory beyond a few objects)."""
+
+
+def python_loop() -> float:
+    """Work that touches no memory to speak of: its own wall time [s]."""
+    start = time.perf_counter()
+    total = 0
+    for i in range(PYTHON_LOOP_ITERATIONS):
+        total += i * i
+    return time.perf_counter() - start
+
+
+def _report_seconds(work: Callable[[], float], queue: Any) -> None:
+    queue.put(work())
+
+
+def side_by_side(work: Callable[[], float], n: int) -> list[float]:
+    """`work` (returning its own wall time [s]) in `n` forked processes started together."""
+    mpctx = mp.get_context("fork")
+    queue = mpctx.Queue()
+    processes = [mpctx.Process(target=_report_seconds, args=(work, queue)) for _ in range(n)]
+    for process in processes:
+        process.start()
+    seconds = [queue.get() for _ in processes]
+    for process in processes:
+        process.join()
+    if any(process.exitcode != 0 for process in processes):
+        raise RuntimeError(f"a side-by-side process failed (exit codes {[p.exitcode for p in processes]})")
+    return seconds
+
+
+@dataclass
+class SideBySideFigure:
+    """Figure 3c: the same work alone and once per core at the same time, each in its own process."""
+
+    cores: int
+    alone: dict[str, list[float]]  # kind -> wall [s] per round
+    together: dict[str, list[list[float]]]  # kind -> per round, each process's wall [s]
+
+    def slowdown(self, kind: str) -> float:
+        """Median over rounds of (mean wall with `cores` at once) / (wall alone)."""
+        return median([statistics.fmean(t) / a for t, a in zip(self.together[kind], self.alone[kind])])
+
+    def ceiling(self) -> float:
+        """The speed-up `cores` workers can reach when each trial's physics slows as the raw loop's does."""
+        return self.cores / self.slowdown(PHYSICS)
+
+
+TRIAL = "harness trial loop"
+PHYSICS = "raw loop"
+PYTHON = "pure Python"
+
+
+def figure_side_by_side(ctx: Context, plan: Plan) -> SideBySideFigure:
+    """Figure 3c: how much slower figure 1's harness trial loop and PyBullet's own stepping (its raw
+    serpenoid loop), world build excluded, run when one runs per core, against a loop of pure
+    Python that touches no memory."""
+    say(f"[3c] side by side: figure 1's trial loop, its raw loop and a pure-Python loop, alone vs {ctx.cores} at once, {plan.side_by_side_runs} rounds (load {load_average():.2f})")
+    control_steps = int(round(plan.loop_s * ctx.cfg.trial.control_rate_hz))
+    serpenoid = serpenoid_commands(ctx, control_steps)
+    works: dict[str, Callable[[], float]] = {
+        TRIAL: lambda: harness_trial(ctx, plan.loop_s)[0].loop_s,
+        PHYSICS: lambda: raw_trial(ctx, serpenoid)[0].loop_s,
+        PYTHON: python_loop,
+    }
+    harness_trial(ctx, 0.1)  # loads numba's cached code and the world's files before anything forks
+    raw_trial(ctx, serpenoid)
+    fig = SideBySideFigure(ctx.cores, {k: [] for k in works}, {k: [] for k in works})
+    for run in range(plan.side_by_side_runs):
+        for kind, work in works.items():
+            for n in rotated([1, ctx.cores], run):
+                seconds = side_by_side(work, n)
+                if n == 1:
+                    fig.alone[kind].append(seconds[0])
+                else:
+                    fig.together[kind].append(seconds)
+    say(
+        f"    {TRIAL} {fig.slowdown(TRIAL):.2f}x slower with {ctx.cores} at once, {PHYSICS} {fig.slowdown(PHYSICS):.2f}x, "
+        f"{PYTHON} {fig.slowdown(PYTHON):.2f}x; "
+        f"ceiling on figure 3 {fig.ceiling():.2f}"
+    )
+    return fig
+
+
 # ---------------------------------------------------------------------- figure 4: memory ---
 _TASKS_RUN = itertools.count(1)
 
@@ -840,6 +929,7 @@ class Figures:
     frames: FrameFigure
     batch: BatchFigure
     short_batch: BatchFigure
+    side_by_side: SideBySideFigure
     memory: MemoryFigure
     rtf: RtfFigure
     wall_s: float = 0.0
@@ -906,7 +996,7 @@ def frame_dominant(fig: FrameFigure) -> str:
     return f"{name}: {ms:.2f} ms of the {fig.ms('capture') - fig.ms('bare'):.2f} ms the capture adds to the bare render"
 
 
-def batch_dominant(fig: BatchFigure, cores: int) -> str:
+def batch_dominant(fig: BatchFigure, cores: int, machine: SideBySideFigure | None = None) -> str:
     many, one = fig.of(cores), fig.of(1)
     wall = median([r.wall_s for r in many])
     ideal = median([r.busy_s for r in many]) / cores
@@ -917,6 +1007,10 @@ def batch_dominant(fig: BatchFigure, cores: int) -> str:
         f"parent's serial work (its imports, cache checks, any wait for the fork server, which imports the trial code and "
         f"sets up numba once before the workers fork from it, the tables and plot at the end) and each worker's slower "
         f"first trial; the 1-worker batch spends {serial:.1f} s outside its trials; each trial took {slowdown:.2f}x its 1-worker time with {cores} running at once"
+        + (
+            f"; PyBullet's own stepping (figure 3c) ran {machine.slowdown(PHYSICS):.2f}x slower with {cores} at once, which alone "
+            f"caps the speed-up at {machine.ceiling():.2f}" if machine is not None else ""
+        )
     )
 
 
@@ -931,6 +1025,7 @@ def summary_rows(f: Figures) -> list[Row]:
 
 def _rows(f: Figures) -> list[Row]:
     loop, frames, batch, short, mem, rtf = f.loop, f.frames, f.batch, f.short_batch, f.memory, f.rtf
+    side = f.side_by_side
     cores, build = f.ctx.cores, f.ctx.world_build
     harness_loop = f"{median([t.loop_s for t in loop.harness]):.3f} s"
     return [
@@ -955,9 +1050,16 @@ def _rows(f: Figures) -> list[Row]:
         Row("2c. TinyRenderer frame / OpenGL frame, same view", f"{frames.ms('tiny'):.2f} ms", f"{frames.ms('bare'):.2f} ms",
             frames.ms("tiny") / frames.ms("bare"), "info"),
         Row(f"3. batch throughput, {batch.describe()} ({cores} workers / 1 worker)", f"{batch.rate(cores):.1f} trials/min",
-            f"{batch.rate(1):.1f} trials/min", batch.speedup(cores), f">= {TARGET_BATCH_SPEEDUP:.1f}", batch_dominant(batch, cores)),
+            f"{batch.rate(1):.1f} trials/min", batch.speedup(cores), f">= {TARGET_BATCH_SPEEDUP:.1f}", batch_dominant(batch, cores, side)),
         Row(f"3b. same, {short.describe()}", f"{short.rate(cores):.1f} trials/min", f"{short.rate(1):.1f} trials/min",
             short.speedup(cores), "info", batch_dominant(short, cores)),
+        Row(f"3c. figure 1's raw loop, {cores} processes at once / alone (wall of each)",
+            f"{median([statistics.fmean(t) for t in side.together[PHYSICS]]):.3f} s", f"{median(side.alone[PHYSICS]):.3f} s",
+            side.slowdown(PHYSICS), "info", f"caps figure 3 at {cores} / {side.slowdown(PHYSICS):.2f} = {side.ceiling():.2f}"),
+        Row(f"3d. figure 1's harness trial loop, {cores} processes at once / alone", f"{median([statistics.fmean(t) for t in side.together[TRIAL]]):.3f} s",
+            f"{median(side.alone[TRIAL]):.3f} s", side.slowdown(TRIAL), "info"),
+        Row(f"3e. a pure-Python loop, {cores} processes at once / alone", f"{median([statistics.fmean(t) for t in side.together[PYTHON]]):.3f} s",
+            f"{median(side.alone[PYTHON]):.3f} s", side.slowdown(PYTHON), "info"),
         Row("4. peak RSS, recycled workers (last / first trial)", f"{mem.recycled.peak_mib(-1):.1f} MiB",
             f"{mem.recycled.peak_mib(0):.1f} MiB", mem.recycled.ratio, f"<= {TARGET_MEMORY_RATIO:.2f}",
             f"growth {mem.recycled.growth_mib_per_trial():.2f} MiB per trial within a worker"),
@@ -1076,6 +1178,24 @@ def details(f: Figures) -> str:
         "Local workers are forks of a fork server that paid these imports and numba's set-up once (`experiment/warm.py`); "
         "a recycled worker is a new fork.\n"
     )
+    out.append("### 3c. The machine's ceiling: the same work alone and side by side\n")
+    side = f.side_by_side
+    out.append(
+        f"Figure 1's harness trial and its raw serpenoid loop ({f.plan.loop_s:g} s simulated, world build excluded) and a loop of pure Python that "
+        f"touches no memory ({PYTHON_LOOP_ITERATIONS:,} iterations), each run alone and as {side.cores} processes started together, "
+        f"{f.plan.side_by_side_runs} rounds (the order alternates). Each process is a fork of the benchmark and times its own work. "
+        "When the raw loop slows down side by side and the pure-Python loop does not, the processes contend for what the cores "
+        "share (caches, memory bandwidth), not for the cores; no batch of trials can then run faster in parallel than "
+        f"{side.cores} / that slowdown. The harness trial's slowdown beside the raw loop's says how much of a batch's is the harness's.\n"
+    )
+    out.append(markdown_table(
+        ("work", "alone s (median)", "alone s (range)", f"{side.cores} at once s (median of means)", "range (all processes)", "slowdown"),
+        [
+            (kind, f"{median(side.alone[kind]):.3f}", spread(side.alone[kind]), f"{median([statistics.fmean(t) for t in side.together[kind]]):.3f}",
+             spread([x for t in side.together[kind] for x in t]), f"{side.slowdown(kind):.2f}")
+            for kind in (TRIAL, PHYSICS, PYTHON)
+        ],
+    ))
     out.append("\n## 4. Worker memory\n")
     out.append(
         f"{mem.trials} trials ({', '.join(mem.overrides)}) through `execute_trial` (plots off) in spawned processes: one long-lived "
@@ -1181,6 +1301,7 @@ def run(plan: Plan, cache_dir: Path, work_dir: Path, overrides: Sequence[str] = 
         frames=measured("2", figure_frames),
         batch=measured("3", figure_batch),
         short_batch=measured("3b", figure_short_batch),
+        side_by_side=measured("3c", figure_side_by_side),
         memory=measured("4", figure_memory),
         rtf=measured("5", figure_rtf),
     )
