@@ -164,15 +164,21 @@ def record_job_failure(failure: JobFailed) -> dict:
 
 
 # ----------------------------------------------------------------------------- parent side ---
-def _git_commit() -> str | None:
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+"""The `harness` package's own directory: the code whose commit a manifest records."""
+
+
+def _git_commit(code_dir: Path = PACKAGE_DIR) -> str | None:
+    """HEAD of the git repository holding `code_dir`, with "+dirty" when a tracked file under
+    `code_dir` differs from it; None outside a repository. Only the code counts: the tables and
+    plots a run writes into the repository's results (or a user's edited config, which every
+    output records resolved) do not make the code that ran dirty."""
     try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True, text=True, timeout=5
-        )
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=code_dir, capture_output=True, text=True, timeout=5)
         commit = out.stdout.strip() if out.returncode == 0 else None
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=Path(__file__).resolve().parent, capture_output=True, text=True, timeout=5,
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
+            cwd=code_dir, capture_output=True, text=True, timeout=5,
         )
         if commit and dirty.returncode == 0 and dirty.stdout.strip():
             commit += "+dirty"
