@@ -1,15 +1,13 @@
 # harness resolved sweep: the sweep file as run, and the id of every point.
 name: confirmation
-file: /work/main/results/sensitivity/sweeps/confirmation.yaml
-base: /work/main/configs/rock_pile.yaml
+file: /work/wt/results/sensitivity/sweeps/confirmation.yaml
+base: /work/wt/configs/rock_pile.yaml
 set:
   controllers: [NC, NDC, PDC, DS]
   trial.poses: 5
   trial.repeats: 4
   trial.duration_s: 120.0
   video.enabled: false
-  controller.lateral.absition_scope: region
-  controller.dorsal.absition_scope: region
 grid:
   world.seed: [7001, 7002]
 zip: {}
