@@ -1,6 +1,6 @@
 """Benchmarks of the harness on the default rock pile; writes benchmarks/RESULTS.md.
 
-    python benchmarks/bench.py            # full run (about 30 min on 2 cores)
+    python benchmarks/bench.py            # full run (about 40 min on 2 cores)
     python benchmarks/bench.py --quick    # smaller sizes
 
 The measurements live in `figures.py`. This entry script imports nothing heavy at module level

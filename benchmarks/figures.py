@@ -101,7 +101,7 @@ FULL = Plan(
     loop_s=20.0,
     frames=60,
     batch_overrides=("trial.duration_s=60", "trial.poses=2", "trial.repeats=1", "controllers=[NC, DS]"),
-    batch_runs=2,
+    batch_runs=5,  # pairs of 1- and 2-worker batches: on a shared host one batch of 60 s trials varies by 10-25 %
     short_batch_overrides=("trial.duration_s=5", "trial.poses=2", "trial.repeats=2", "controllers=[NC, DS]"),
     short_batch_runs=3,
     side_by_side_runs=5,
