@@ -74,6 +74,11 @@ TARGET_SETTLE_S = 120.0
 TARGET_FRAME_MS = 25.0
 TARGET_VIDEO_RTF = 0.40
 BUSY_CORES = 0.25
+FRAME_STEP_M = 0.01
+"""How far the camera's target moves between two timed frames of figure 2 [m]: 10 cm/s at 10 fps,
+about three times the fastest robot of the study (2.1 body lengths per minute). The OpenGL
+renderer keeps its choice of triangles while the camera stays within a few cm, so a still camera
+would time it without ever choosing again."""
 """Other processes using more than this many cores make the figures unreliable (noted in the report)."""
 
 
@@ -517,13 +522,18 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
         lat = np.zeros(3, dtype=np.int8)
         dor = np.zeros(3, dtype=np.int8)
         recorder = VideoRecorder(client, video, out_dir, scene.renderer, CONTROLLER, overview_target=overview, source=source)
-        clock = itertools.count()
+        clock, walk = itertools.count(), itertools.count()
+
+        def walked(k: int) -> np.ndarray:
+            """The centroid k frames along a walk of FRAME_STEP_M per frame, back and forth over 2 m."""
+            return centroid + [FRAME_STEP_M * abs(k % 400 - 200), 0.0, 0.0]
+
         calls: dict[str, Callable[[], Any]] = {
-            "bare": lambda: source.render(view, projection),
+            "bare": lambda: source.render(camera.view(walked(next(walk))), projection),
             "tiny": lambda: tiny.render(view, projection),
             "overlay": lambda: draw_overlay(tiny.frame, 12.3, CONTROLLER, 0.45, lat, dor),
             "capture": lambda: recorder.capture(
-                next(clock) / video.fps, snake, centroid, 0.45, lat, dor, scene.world.obstacle_ids, False
+                next(clock) / video.fps, snake, walked(next(walk)), 0.45, lat, dor, scene.world.obstacle_ids, False
             ),
         }
         for call in calls.values():
@@ -1143,8 +1153,10 @@ def details(f: Figures) -> str:
     out.append("\n## 2. One video frame\n")
     out.append(
         f"Renderer `{frames.renderer}` (the config's `video.renderer`), {frames.width}x{frames.height}, the rock pile with the snake laid at "
-        "the trial's pose, the camera the recorder uses. `bare` = one draw of that renderer into a BGR frame; `tiny` = the same view with "
-        "TinyRenderer (`getCameraImage` + RGBA->BGR); `overlay` = `draw_overlay` alone; `capture` = `VideoRecorder.capture` "
+        "the trial's pose, the camera the recorder uses. `bare` = one draw of that renderer into a BGR frame, the camera's target moving "
+        f"{100 * FRAME_STEP_M:g} cm from each frame to the next (10 cm/s at 10 fps, faster than any robot here; the OpenGL renderer chooses "
+        "its triangles again every few cm, so this includes that choice's share); `tiny` = TinyRenderer on the first view "
+        "(`getCameraImage` + RGBA->BGR); `overlay` = `draw_overlay` alone; `capture` = `VideoRecorder.capture` on the same moving target "
         "(camera, records, render, overlay, hand-over to the encoder thread). CPU = process time over all threads (includes the encoder thread "
         f"for `capture`). Medians of {f.plan.runs} rounds of {f.plan.frames} frames.\n"
     )

@@ -9,6 +9,9 @@ Scene: the pile of `configs/rock_pile.yaml` (3150 rocks; its first build settles
 minutes, later runs load it from the world cache, by default $HARNESS_CACHE_DIR), the snake laid
 straight at the pile's centre and settled for one simulated second, seen by the default
 follow camera (`FollowCamera`, the same view and projection matrices for both renderers).
+For the OpenGL renderer the camera's target walks `--step-m` (default 1 cm) from each frame to
+the next, back and forth: it keeps its choice of triangles while the camera stays within a few
+cm, and a still camera would never make it choose again. TinyRenderer keeps the first view.
 
 Timed per frame: TinyRenderer = `FrameRenderer.render` (getCameraImage + BGR conversion);
 OpenGL = `Snake.link_poses()` + `GLRenderer.render` (snake upload, draw, read-back). Each
@@ -24,6 +27,7 @@ compare figures only between runs under similar load.
 from __future__ import annotations
 
 import argparse
+import itertools
 import multiprocessing as mp
 import os
 import statistics
@@ -41,9 +45,9 @@ WARMUP_FRAMES = 3
 TARGET_GL_MS = 25.0
 
 
-def gl_worker(conn, cache_dir: str, threads: int, view, projection, positions, orientations) -> None:
+def gl_worker(conn, cache_dir: str, threads: int, views, projection, positions, orientations) -> None:
     """Child process: set up one GLRenderer with `threads` llvmpipe threads, then time `n`
-    frames per request until asked to stop (None)."""
+    frames per request until asked to stop (None), cycling through `views`."""
     from harness.core.seeds import world_seed
     from harness.config.load import load_experiment
     from harness.experiment.glrender import GLRenderer
@@ -58,15 +62,17 @@ def gl_worker(conn, cache_dir: str, threads: int, view, projection, positions, o
     renderer.set_snake(cfg.snake)
     upload_s = time.perf_counter() - start
     frame = np.zeros((HEIGHT, WIDTH, 3), dtype=np.uint8)
+    walk = itertools.cycle(views)
     conn.send(upload_s)
     while True:
         n = conn.recv()
         if n is None:
             break
         for _ in range(WARMUP_FRAMES):
-            renderer.render(view, projection, positions, orientations, out=frame)
+            renderer.render(next(walk), projection, positions, orientations, out=frame)
         times, cpu = [], time.process_time()
         for _ in range(n):
+            view = next(walk)
             begin = time.perf_counter()
             renderer.render(view, projection, positions, orientations, out=frame)
             times.append(time.perf_counter() - begin)
@@ -88,6 +94,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--rounds", type=int, default=3, help="rounds over all renderers")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="llvmpipe thread counts to time (0 = none)")
     parser.add_argument("--cache-dir", type=Path, default=None, help="world cache (default: $HARNESS_CACHE_DIR)")
+    parser.add_argument("--step-m", type=float, default=0.01, help="camera target's move per OpenGL frame [m] (0 = still)")
     args = parser.parse_args(argv)
 
     from harness.core.seeds import world_seed
@@ -115,7 +122,10 @@ def main(argv: list[str]) -> int:
     for _ in range(int(cfg.trial.physics_rate_hz)):
         client.stepSimulation()
     camera = FollowCamera(client, cfg.video.camera, WIDTH, HEIGHT)
-    view = camera.view(camera.follow(0.0, snake.centroid()))
+    target = camera.follow(0.0, snake.centroid())
+    view = camera.view(target)
+    # back and forth over 2 m along x at step_m per frame (one view when still)
+    views = [list(camera.view(target + [args.step_m * abs(k - 200), 0.0, 0.0])) for k in range(400 if args.step_m else 1)]
     positions, orientations = snake.link_poses()
     tiny = FrameRenderer(client, "tiny", WIDTH, HEIGHT)
 
@@ -125,7 +135,7 @@ def main(argv: list[str]) -> int:
         parent, child = ctx.Pipe()
         process = ctx.Process(
             target=gl_worker,
-            args=(child, str(cache_dir), threads, list(view), list(camera.projection), positions, orientations),
+            args=(child, str(cache_dir), threads, views, list(camera.projection), positions, orientations),
         )
         process.start()
         workers[threads] = (parent, process)

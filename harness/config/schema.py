@@ -429,7 +429,8 @@ class VideoConfig(Strict):
         description="auto: the OpenGL renderer when a headless EGL context can be made (a GPU if there is one, "
         "else Mesa's software rasterizer), else TinyRenderer; gl: the OpenGL renderer (TinyRenderer, with a "
         "warning, when no context can be made); tiny: PyBullet's CPU TinyRenderer; egl: PyBullet's EGL plugin. "
-        "The renderer used is recorded in trial.json",
+        "The OpenGL renderer draws obstacles where they were built, so loose rocks (world.freeze: false) are "
+        "drawn by PyBullet's renderer. The renderer used is recorded in trial.json",
     )
     overlay: bool = Field(True, description="draw time, controller, window modes and displacement")
     camera: CameraConfig = Field(default_factory=CameraConfig, description="camera")

@@ -2,9 +2,10 @@
 
 A drop-in for `FrameRenderer` (TinyRenderer) that draws the same pictures several times faster
 on a large rock pile: the static world (ground, rocks, pegs) is uploaded once as one indexed
-vertex buffer, grouped into CELL_SIZE_M ground cells so that cells outside the view are skipped,
-and per frame only the snake's links are sent, as instances of one cylinder mesh. It works
-without a GPU (Mesa's software rasterizer, llvmpipe), and it does not need a PyBullet client.
+vertex buffer, ordered by CELL_SIZE_M ground cells so that neighbouring bodies lie next to each
+other in it; per frame only what may be seen of it is drawn (see "Cost" below), and only the
+snake's links are sent, as instances of one cylinder mesh. It works without a GPU (Mesa's
+software rasterizer, llvmpipe), and it does not need a PyBullet client.
 
 Usage, per trial (or per video):
 
@@ -43,6 +44,16 @@ top face of its visual box, at z = 0. Differences that remain: TinyRenderer take
 term along each mesh's own z axis, and it tessellates cylinders differently (silhouettes of
 rocks agree to 99.9 %, of links and pegs to about 97 %).
 
+Cost: on Mesa's llvmpipe a frame of the 3150-rock pile is bound by the triangles sent, not by
+pixels (an 80x60 frame of the same view costs about 75 % of a 320x240 one; the visible rocks'
+triangles cover about 1.4 px each). So the renderer sends as few triangles, with as few outputs
+per vertex, as it can without changing a pixel (`TriangleSelection`): only bodies whose bounding
+box meets the view, and of those only the triangles that may face the eye (about half; the
+rasterizer's own culling still decides the edge-on ones), a choice kept while the camera moves
+less than SELECTION_REUSE_M. Rock faces get their normal from the screen-space derivatives of
+the position and their colour as a `flat` output; the specular power is a product, not `pow`;
+the frame is read back in the framebuffer's own 4-channel layout.
+
 Threads: llvmpipe rasterizes with `LP_NUM_THREADS` threads, read once per process when the
 first context is made. `threads=k` sets it to k: 1 in batch workers that share the cores
 (0 rasterizes in the calling thread); `threads=None` keeps a value already in the environment,
@@ -58,6 +69,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Any, Optional, Sequence
 
+import cv2
 import numpy as np
 
 from harness.config.schema import SnakeConfig
@@ -86,22 +98,80 @@ PEG_RGB = tuple(PEG_COLOR[:3])
 CYLINDER_SEGMENTS = 24
 """Sides of the polygon that approximates a cylinder's cross-section [-]."""
 
+BACK_FACE_MARGIN_M = 1e-4
+"""Triangles whose plane the eye lies less than this behind are sent even so, and culled by
+the rasterizer (`front_triangles`) [m]: well above the rounding of the test in float32 (about
+1e-6 m at 10 m from the origin)."""
+SELECTION_REUSE_M = 0.05
+"""How far the eye may move before the triangles to send are chosen again [m]
+(`TriangleSelection`): a follow camera moves a few mm per frame, and the slack this adds sends
+about 1 % more triangles."""
 CELL_SIZE_M = 0.5
-"""Side of the square ground cells the static world is grouped into; cells outside the view
-are not drawn [m]."""
+"""Side of the square ground cells the static world's bodies are ordered by, so that bodies
+drawn together lie together in the index buffer [m]."""
 
-_STATIC_VERTEX_SHADER = """
+_SPECULAR_TERM = (
+    "reflected_z * reflected_z" if SPECULAR_EXPONENT == 2.0 else f"pow(reflected_z, {float(SPECULAR_EXPONENT)!r})"
+)
+"""GLSL of max(r_z, 0)^SPECULAR_EXPONENT for reflected_z >= 0: a product, not `pow`, for the
+default exponent (llvmpipe evaluates `pow` through exp2 and log2 on every fragment)."""
+
+_LIGHTING = """
+uniform vec3 u_light;
+uniform vec3 u_coefficients;
+vec4 lit(vec3 n, vec3 base) {
+    float cos_light = dot(n, u_light);
+    float reflected_z = max(2.0 * cos_light * n.z - u_light.z, 0.0);
+    float shade = u_coefficients.x + u_coefficients.y * max(cos_light, 0.0) + u_coefficients.z * SPECULAR_TERM;
+    vec3 color = min(floor(base * shade * 255.0) / 255.0, 1.0);
+    return vec4(color.bgr, 1.0);
+}
+""".replace("SPECULAR_TERM", _SPECULAR_TERM)
+"""TinyRenderer's light model in GLSL (`shade` in numpy), BGR out for a plain read-back."""
+
+_FLAT_VERTEX_SHADER = """
+#version 330
+uniform mat4 u_view_projection;
+in vec3 in_position;
+in vec3 in_color;
+out vec3 v_position;
+flat out vec3 v_color;
+void main() {
+    gl_Position = u_view_projection * vec4(in_position, 1.0);
+    v_position = in_position;
+    v_color = in_color;
+}
+"""
+_FLAT_FRAGMENT_SHADER = (
+    """
+#version 330
+uniform vec3 u_eye;
+in vec3 v_position;
+flat in vec3 v_color;
+out vec4 f_color;
+"""
+    + _LIGHTING
+    + """
+void main() {
+    // The face's normal is that of the triangle's plane, turned toward the eye.
+    vec3 n = normalize(cross(dFdx(v_position), dFdy(v_position)));
+    if (dot(n, u_eye - v_position) < 0.0) {
+        n = -n;
+    }
+    f_color = lit(n, v_color);
+}
+"""
+)
+_SMOOTH_VERTEX_SHADER = """
 #version 330
 uniform mat4 u_view_projection;
 in vec3 in_position;
 in vec3 in_normal;
 in vec3 in_color;
-out vec3 v_position;
 out vec3 v_normal;
 out vec3 v_color;
 void main() {
     gl_Position = u_view_projection * vec4(in_position, 1.0);
-    v_position = in_position;
     v_normal = in_normal;
     v_color = in_color;
 }
@@ -113,46 +183,28 @@ in vec3 in_position;
 in vec3 in_normal;
 in mat4 in_model;
 in vec3 in_color;
-out vec3 v_position;
 out vec3 v_normal;
 out vec3 v_color;
 void main() {
-    vec4 world = in_model * vec4(in_position, 1.0);
-    gl_Position = u_view_projection * world;
-    v_position = world.xyz;
+    gl_Position = u_view_projection * (in_model * vec4(in_position, 1.0));
     v_normal = mat3(in_model) * in_normal;
     v_color = in_color;
 }
 """
-_FRAGMENT_SHADER = """
+_SMOOTH_FRAGMENT_SHADER = (
+    """
 #version 330
-uniform vec3 u_light;
-uniform vec4 u_coefficients;
-uniform vec3 u_eye;
-in vec3 v_position;
 in vec3 v_normal;
 in vec3 v_color;
 out vec4 f_color;
+"""
+    + _LIGHTING
+    + """
 void main() {
-    // A zero normal marks a flat-shaded face: its normal is that of the triangle's plane.
-    vec3 face = cross(dFdx(v_position), dFdy(v_position));
-    vec3 n;
-    if (dot(v_normal, v_normal) > 0.0) {
-        n = normalize(v_normal);
-    } else {
-        n = normalize(face);
-        if (dot(n, u_eye - v_position) < 0.0) {
-            n = -n;
-        }
-    }
-    float cos_light = dot(n, u_light);
-    float reflected_z = 2.0 * cos_light * n.z - u_light.z;
-    float shade = u_coefficients.x + u_coefficients.y * max(cos_light, 0.0)
-        + u_coefficients.z * pow(max(reflected_z, 0.0), u_coefficients.w);
-    vec3 color = min(floor(v_color * shade * 255.0) / 255.0, 1.0);
-    f_color = vec4(color.bgr, 1.0);
+    f_color = lit(normalize(v_normal), v_color);
 }
 """
+)
 
 
 class RendererUnavailable(HarnessError):
@@ -276,20 +328,23 @@ def cylinder_mesh(segments: int = CYLINDER_SEGMENTS, bottom_cap: bool = True) ->
 
 @dataclass(frozen=True)
 class MeshPart:
-    """Triangles of one kind of static body. A zero normal marks a flat-shaded vertex (the
-    fragment shader then lights the face by its plane's normal)."""
+    """Triangles of one kind of static body, in body order."""
 
     vertices: np.ndarray
     """(n, 3) world positions [m]."""
     normals: np.ndarray
-    """(n, 3) unit normals, or zero rows for flat shading."""
+    """(n, 3) unit normals of smooth parts; ignored (zero) for flat ones."""
     colors: np.ndarray
     """(n, 3) unlit RGB in [0, 1]."""
     triangles: np.ndarray
     """(m, 3) vertex indices into this part, counter-clockwise seen from outside."""
+    bodies: np.ndarray
+    """(m,) index of the body within this part that each triangle belongs to, non-decreasing."""
     anchors: np.ndarray
-    """(m, 2) ground point [x, y] [m] each triangle's body stands on (decides its cell), NaN rows
-    for the ground itself (a cell of its own)."""
+    """(b, 2) ground point [x, y] [m] each body stands on (decides its cell), NaN rows for the
+    ground itself (a cell of its own)."""
+    smooth: bool
+    """True: lit by the vertex normals (cylinders); False: flat-shaded, by each face's plane."""
 
 
 def ground_part(half_size_m: float) -> MeshPart:
@@ -298,17 +353,20 @@ def ground_part(half_size_m: float) -> MeshPart:
     vertices = np.array([[-s, -s, 0.0], [s, -s, 0.0], [s, s, 0.0], [-s, s, 0.0]])
     return MeshPart(
         vertices=vertices,
-        normals=np.tile([0.0, 0.0, 1.0], (4, 1)),
+        normals=np.zeros((4, 3)),
         colors=np.tile(GROUND_RGB, (4, 1)),
         triangles=np.array([[0, 1, 2], [0, 2, 3]]),
-        anchors=np.full((2, 2), np.nan),
+        bodies=np.zeros(2, dtype=np.int64),
+        anchors=np.full((1, 2), np.nan),
+        smooth=False,
     )
 
 
 def rock_part(recipe: WorldRecipe) -> MeshPart:
     """Every rock's hull at its settled pose, flat-shaded, in its colour."""
     if recipe.n_rocks == 0:
-        return MeshPart(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 2)))
+        empty = np.zeros((0, 3))
+        return MeshPart(empty, empty, empty, np.zeros((0, 3), np.int64), np.zeros(0, np.int64), np.zeros((0, 2)), False)
     vertex_counts = np.array([len(v) for v in recipe.rock_vertices])
     face_counts = np.array([len(f) for f in recipe.rock_faces])
     rock_of_vertex = np.repeat(np.arange(recipe.n_rocks), vertex_counts)
@@ -323,7 +381,9 @@ def rock_part(recipe: WorldRecipe) -> MeshPart:
         normals=np.zeros_like(world),
         colors=np.asarray(recipe.rock_colors, dtype=np.float64)[rock_of_vertex, :3],
         triangles=faces,
-        anchors=np.asarray(recipe.rock_positions, dtype=np.float64)[rock_of_face, :2],
+        bodies=rock_of_face,
+        anchors=np.asarray(recipe.rock_positions, dtype=np.float64)[:, :2],
+        smooth=False,
     )
 
 
@@ -342,72 +402,164 @@ def peg_part(recipe: WorldRecipe) -> MeshPart:
         normals=np.tile(unit_normals, (n, 1)),
         colors=np.tile(PEG_RGB, (len(vertices), 1)),
         triangles=np.arange(len(vertices)).reshape(-1, 3),
-        anchors=np.repeat(np.asarray(recipe.peg_positions, dtype=np.float64).reshape(n, 2), per_peg, axis=0),
+        bodies=np.repeat(np.arange(n), per_peg),
+        anchors=np.asarray(recipe.peg_positions, dtype=np.float64).reshape(n, 2),
+        smooth=True,
     )
 
 
 @dataclass(frozen=True)
 class StaticMesh:
-    """The static world as one indexed mesh, its triangles sorted by ground cell
-    (CELL_SIZE_M squares; the ground is a cell of its own)."""
+    """The static world as one indexed mesh: its bodies (the ground, every rock, every peg) one
+    after another, flat-shaded bodies first, each kind ordered by CELL_SIZE_M ground cell."""
 
     vertices: np.ndarray
-    """(n, 9) float32 rows: position [m], normal (zero = flat), unlit RGB."""
+    """(n, 9) float32 rows: position [m], normal (zero for flat-shaded bodies), unlit RGB."""
     triangles: np.ndarray
-    """(m, 3) uint32 vertex indices, cell by cell."""
-    cell_starts: np.ndarray
-    """(c + 1,) first triangle of every cell, then m."""
-    cell_corners: np.ndarray
-    """(c, 8, 4) homogeneous corners of every cell's bounding box [m]."""
+    """(m, 3) uint32 vertex indices, body by body."""
+    body_starts: np.ndarray
+    """(b + 1,) first triangle of every body, then m."""
+    body_low: np.ndarray
+    """(b, 3) lower corner of every body's axis-aligned bounding box [m]."""
+    body_high: np.ndarray
+    """(b, 3) upper corner [m]."""
+    body_smooth: np.ndarray
+    """(b,) bool: the body is lit by its vertex normals (else flat-shaded); flat bodies first."""
+    planes: np.ndarray
+    """(m, 4) float32 plane [n, -n . a] of every triangle (a, b, c): n = unit (b - a) x (c - a),
+    the outward normal; zero for a degenerate triangle."""
+
+    @property
+    def n_flat_triangles(self) -> int:
+        """Triangles of the flat-shaded bodies, which come first."""
+        return int(self.body_starts[np.count_nonzero(~self.body_smooth)])
 
 
 def static_mesh(recipe: WorldRecipe, ground_half_size_m: float) -> StaticMesh:
     """Ground, rocks and pegs of the recipe merged into one `StaticMesh`."""
     parts = [ground_part(ground_half_size_m), rock_part(recipe), peg_part(recipe)]
-    offsets = np.cumsum([0] + [len(p.vertices) for p in parts])[:-1]
+    vertex_offsets = np.cumsum([0] + [len(p.vertices) for p in parts])[:-1]
+    body_offsets = np.cumsum([0] + [len(p.anchors) for p in parts])[:-1]
     vertices = np.hstack(
         [np.concatenate([getattr(p, name) for p in parts]) for name in ("vertices", "normals", "colors")]
     ).astype(np.float32)
-    triangles = np.concatenate([p.triangles + offset for p, offset in zip(parts, offsets)])
+    triangles = np.concatenate([p.triangles + offset for p, offset in zip(parts, vertex_offsets)])
+    body_of_triangle = np.concatenate([p.bodies + offset for p, offset in zip(parts, body_offsets)])
     anchors = np.concatenate([p.anchors for p in parts])
+    smooth = np.concatenate([np.full(len(p.anchors), p.smooth) for p in parts])
     ground = np.isnan(anchors[:, 0])
     grid = np.floor(np.nan_to_num(anchors) / CELL_SIZE_M).astype(np.int64)
     grid -= grid[~ground].min(axis=0, initial=0) - 1
-    keys = grid[:, 0] * (grid[:, 1].max() + 1) + grid[:, 1]
-    keys[ground] = 0
-    _, cell_of_triangle = np.unique(keys, return_inverse=True)
-    order = np.argsort(cell_of_triangle, kind="stable")
-    triangles, cell_of_triangle = triangles[order], cell_of_triangle[order]
-    n_cells = int(cell_of_triangle[-1]) + 1
-    cell_starts = np.searchsorted(cell_of_triangle, np.arange(n_cells + 1))
-    points = vertices[triangles.reshape(-1), :3]
-    low = np.minimum.reduceat(points, 3 * cell_starts[:-1], axis=0).astype(np.float64)
-    high = np.maximum.reduceat(points, 3 * cell_starts[:-1], axis=0).astype(np.float64)
-    pick = np.array([[(k >> axis) & 1 for axis in range(3)] for k in range(8)], dtype=bool)
-    corners = np.where(pick[None, :, :], high[:, None, :], low[:, None, :])
-    corners = np.concatenate([corners, np.ones((n_cells, 8, 1))], axis=2)
-    return StaticMesh(vertices, triangles.astype(np.uint32), cell_starts, corners)
+    cell = grid[:, 0] * (grid[:, 1].max() + 1) + grid[:, 1]
+    cell[ground] = 0
+    body_order = np.lexsort((np.arange(len(anchors)), cell, smooth))
+    rank = np.empty_like(body_order)
+    rank[body_order] = np.arange(len(body_order))
+    order = np.argsort(rank[body_of_triangle], kind="stable")
+    triangles = triangles[order]
+    counts = np.bincount(body_of_triangle, minlength=len(anchors))[body_order]
+    body_starts = np.concatenate([[0], np.cumsum(counts)])
+    points = vertices[triangles.reshape(-1), :3].astype(np.float64)
+    low = np.minimum.reduceat(points, 3 * body_starts[:-1], axis=0)
+    high = np.maximum.reduceat(points, 3 * body_starts[:-1], axis=0)
+    corners = points.reshape(-1, 3, 3)
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    lengths = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.divide(normals, lengths, out=np.zeros_like(normals), where=lengths > 0)
+    planes = np.column_stack([normals, -np.einsum("ij,ij->i", normals, corners[:, 0])]).astype(np.float32)
+    return StaticMesh(vertices, triangles.astype(np.uint32), body_starts, low, high, smooth[body_order], planes)
 
 
-def visible_cells(corners: np.ndarray, view_projection_matrix: np.ndarray) -> np.ndarray:
-    """(c,) bool: cells whose bounding boxes (c, 8, 4) may intersect the view frustum (a box is
-    out when all its corners lie outside one clip plane)."""
-    clip = corners @ view_projection_matrix.T
-    w = clip[..., 3:4]
-    below = (clip[..., :3] < -w).all(axis=1)
-    above = (clip[..., :3] > w).all(axis=1)
-    return ~(below | above).any(axis=1)
+def frustum_planes(view_projection_matrix: np.ndarray) -> np.ndarray:
+    """(6, 4) planes [n, d] of the view frustum of a (4, 4) view-projection matrix, n a unit
+    normal pointing inward: a point x is inside when n . x + d >= 0 for all six (that is
+    -w <= x, y, z <= w in clip space), and n . x + d is its distance from the plane [m]."""
+    m = np.asarray(view_projection_matrix, dtype=np.float64)
+    planes = np.concatenate([m[3] + m[:3], m[3] - m[:3]])
+    return planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
 
 
-def draw_ranges(visible: np.ndarray, cell_starts: np.ndarray) -> list[tuple[int, int]]:
-    """(first index, index count) of every run of consecutive visible cells."""
-    cells = np.flatnonzero(visible)
-    if len(cells) == 0:
-        return []
-    breaks = np.flatnonzero(np.diff(cells) > 1)
-    run_first = cells[np.concatenate([[0], breaks + 1])]
-    run_last = cells[np.concatenate([breaks, [len(cells) - 1]])]
-    return [(3 * int(cell_starts[a]), 3 * int(cell_starts[b + 1] - cell_starts[a])) for a, b in zip(run_first, run_last)]
+def visible_bodies(low: np.ndarray, high: np.ndarray, view_projection_matrix: np.ndarray, slack_m: float = 0.0) -> np.ndarray:
+    """(b,) bool: bodies whose axis-aligned bounding boxes (b, 3) low..high [m] may intersect the
+    view frustum widened by slack_m [m] (a box is out when it lies wholly outside one of the
+    frustum's planes, by more than slack_m)."""
+    planes = frustum_planes(view_projection_matrix)
+    centre, half = (low + high) / 2, (high - low) / 2
+    reach = centre @ planes[:, :3].T + planes[:, 3] + half @ np.abs(planes[:, :3]).T
+    return (reach >= -slack_m).all(axis=1)
+
+
+def front_triangles(
+    mesh: StaticMesh, visible: np.ndarray, eye: Sequence[float], margin_m: float = BACK_FACE_MARGIN_M
+) -> tuple[np.ndarray, int]:
+    """The triangles of the visible bodies (b,) bool that may face the eye (3,) [m]: (k, 3)
+    uint32 vertex indices in the mesh's order, and how many of them come first from flat-shaded
+    bodies.
+
+    A triangle is left out when the eye lies more than margin_m [m] behind its plane: it faces
+    away, and the rasterizer's face culling would drop it anyway. Those nearer to edge-on are
+    kept and left to that culling, which decides exactly; so the picture is the same as when
+    every triangle is sent."""
+    bodies = np.flatnonzero(visible)
+    starts, ends = mesh.body_starts[bodies], mesh.body_starts[bodies + 1]
+    lengths = ends - starts
+    picked = np.arange(int(lengths.sum())) + np.repeat(starts - np.cumsum(lengths) + lengths, lengths)
+    eye_h = np.append(np.asarray(eye, dtype=np.float64), 1.0).astype(np.float32)
+    kept = picked[np.take(mesh.planes, picked, axis=0) @ eye_h >= -margin_m]
+    return np.take(mesh.triangles, kept, axis=0), int(np.searchsorted(kept, mesh.n_flat_triangles))
+
+
+class TriangleSelection:
+    """The static triangles a frame may show (`visible_bodies`, then `front_triangles`), chosen
+    with a slack of reuse_m [m] so that the same choice serves the frames that follow while the
+    camera stays near.
+
+    Every plane the choice tests, the frustum's and each triangle's, is a unit-normal plane, so
+    a move of the eye by e [m] changes a point's distance from it by at most e; a turn of the
+    view's rotation R by at most r per entry (PyBullet's float32 view matrices of one yaw and
+    pitch differ by about 1e-7) moves it by at most 3 r L more, L the distance from the eye of
+    the farthest point of the world. The choice is kept while e + 3 r (L + e) <= reuse_m and the
+    projection is the same; a frame then draws exactly what a fresh choice would give it, because
+    the rasterizer still culls and clips every triangle sent."""
+
+    MAX_TURN = 1e-5
+    """Largest change of any entry of the view's rotation for which a choice is kept [-]."""
+
+    def __init__(self, mesh: StaticMesh, reuse_m: float = SELECTION_REUSE_M) -> None:
+        self.mesh, self.reuse_m = mesh, float(reuse_m)
+        self.triangles = np.zeros((0, 3), dtype=np.uint32)
+        """(k, 3) the chosen triangles, flat-shaded bodies' first."""
+        self.n_flat = 0
+        """How many of them are flat-shaded."""
+        self.choices = 0
+        """How many times a choice was made (not kept)."""
+        self._eye: Optional[np.ndarray] = None
+        self._rotation = np.zeros((3, 3))
+        self._projection: tuple[float, ...] = ()
+        self._reach = 0.0
+        pick = np.array([[(k >> axis) & 1 for axis in range(3)] for k in range(8)], dtype=bool)
+        self._corners = np.where(pick, mesh.body_high.max(axis=0), mesh.body_low.min(axis=0))
+        """(8, 3) corners of the box around the whole world [m]."""
+
+    def update(self, view: Sequence[float], projection: Sequence[float], view_projection_matrix: np.ndarray) -> bool:
+        """Choose for this frame's camera, or keep the last choice while it is valid (see the
+        class). Returns True when the choice changed."""
+        v = np.asarray(view, dtype=np.float64).reshape(4, 4).T
+        rotation = v[:3, :3]
+        eye = -rotation.T @ v[:3, 3]
+        projection = tuple(float(x) for x in projection)
+        if self._eye is not None and projection == self._projection:
+            turn = float(np.abs(rotation - self._rotation).max())
+            moved = float(np.linalg.norm(eye - self._eye))
+            if turn <= self.MAX_TURN and moved + 3.0 * turn * (self._reach + moved) <= self.reuse_m:
+                return False
+        mesh = self.mesh
+        visible = visible_bodies(mesh.body_low, mesh.body_high, view_projection_matrix, self.reuse_m)
+        self.triangles, self.n_flat = front_triangles(mesh, visible, eye, BACK_FACE_MARGIN_M + self.reuse_m)
+        self._eye, self._rotation, self._projection = eye, rotation, projection
+        self._reach = float(np.linalg.norm(self._corners - eye, axis=1).max(initial=0.0))
+        self.choices += 1
+        return True
 
 
 def view_projection(view: Sequence[float], projection: Sequence[float], width: int, height: int) -> np.ndarray:
@@ -467,13 +619,17 @@ class GLRenderer:
         except Exception as exc:  # noqa: BLE001 - glcontext raises plain Exceptions for EGL failures
             raise RendererUnavailable(f"no headless EGL OpenGL {GL_REQUIRED_VERSION // 100}.3 context: {exc}") from exc
         self._objects: list[Any] = []
-        self._static_vao: Any = None
+        self._static_vaos: dict[bool, Any] = {}
         self._static_buffers: list[Any] = []
         self._mesh: Optional[StaticMesh] = None
+        self._selection: Optional[TriangleSelection] = None
         self._link_vao: Any = None
         self._link_instances: Any = None
         self._links: list[LinkVisual] = []
         self.frame = np.zeros((self.height, self.width, 3), dtype=np.uint8)
+        self._rgba = np.zeros((self.height, self.width, 4), dtype=np.uint8)
+        """The framebuffer's own 4-channel layout: read back as is and cut to 3 channels, ten
+        times faster in Mesa than a 3-channel read-back."""
         try:
             self._build_pipeline(int(samples))
         except Exception:
@@ -496,11 +652,14 @@ class GLRenderer:
         if samples > 0:
             resolved = self._keep(ctx.renderbuffer(size, components=4))
             self._resolve = self._keep(ctx.framebuffer(color_attachments=[resolved]))
-        self._static_program = self._keep(ctx.program(vertex_shader=_STATIC_VERTEX_SHADER, fragment_shader=_FRAGMENT_SHADER))
-        self._link_program = self._keep(ctx.program(vertex_shader=_LINK_VERTEX_SHADER, fragment_shader=_FRAGMENT_SHADER))
-        for program in (self._static_program, self._link_program):
+        self._flat_program = self._keep(ctx.program(vertex_shader=_FLAT_VERTEX_SHADER, fragment_shader=_FLAT_FRAGMENT_SHADER))
+        self._smooth_program = self._keep(
+            ctx.program(vertex_shader=_SMOOTH_VERTEX_SHADER, fragment_shader=_SMOOTH_FRAGMENT_SHADER)
+        )
+        self._link_program = self._keep(ctx.program(vertex_shader=_LINK_VERTEX_SHADER, fragment_shader=_SMOOTH_FRAGMENT_SHADER))
+        for program in (self._flat_program, self._smooth_program, self._link_program):
             program["u_light"].value = tuple(float(v) for v in light_direction())
-            program["u_coefficients"].value = (AMBIENT, DIFFUSE, SPECULAR, SPECULAR_EXPONENT)
+            program["u_coefficients"].value = (AMBIENT, DIFFUSE, SPECULAR)
         positions, normals = cylinder_mesh()
         self._link_mesh = self._keep(ctx.buffer(np.hstack([positions, normals]).astype("f4").tobytes()))
 
@@ -511,19 +670,23 @@ class GLRenderer:
         mesh = static_mesh(recipe, ground_half_size_m)
         self._release_static()
         vertices = self._keep(self._ctx.buffer(mesh.vertices.tobytes()))
-        indices = self._keep(self._ctx.buffer(mesh.triangles.tobytes()))
+        # Rewritten every frame with the triangles that may be seen (`front_triangles`).
+        indices = self._keep(self._ctx.buffer(reserve=max(mesh.triangles.nbytes, 12), dynamic=True))
         self._static_buffers = [vertices, indices]
-        self._static_vao = self._keep(
-            self._ctx.vertex_array(
-                self._static_program,
-                [(vertices, "3f 3f 3f", "in_position", "in_normal", "in_color")],
-                index_buffer=indices,
-                index_element_size=4,
+        formats = {
+            False: (self._flat_program, "3f 12x 3f", "in_position", "in_color"),
+            True: (self._smooth_program, "3f 3f 3f", "in_position", "in_normal", "in_color"),
+        }
+        self._static_vaos = {
+            smooth: self._keep(
+                self._ctx.vertex_array(program, [(vertices, *layout)], index_buffer=indices, index_element_size=4)
             )
-        )
+            for smooth, (program, *layout) in formats.items()
+        }
         self._mesh = mesh
+        self._selection = TriangleSelection(mesh)
         log.debug(
-            "GLRenderer world %s: %d triangles in %d cells", recipe.kind, len(mesh.triangles), len(mesh.cell_starts) - 1
+            "GLRenderer world %s: %d triangles in %d bodies", recipe.kind, len(mesh.triangles), len(mesh.body_starts) - 1
         )
 
     def set_snake(self, cfg: SnakeConfig) -> None:
@@ -546,9 +709,9 @@ class GLRenderer:
         )
 
     def _release_static(self) -> None:
-        if self._static_vao is not None:
-            self._drop([self._static_vao, *self._static_buffers])
-            self._static_vao, self._static_buffers, self._mesh = None, [], None
+        if self._mesh is not None:
+            self._drop([*self._static_vaos.values(), *self._static_buffers])
+            self._static_vaos, self._static_buffers, self._mesh, self._selection = {}, [], None, None
 
     def _release_links(self) -> None:
         if self._link_vao is not None:
@@ -581,28 +744,33 @@ class GLRenderer:
         ctx = self._ctx
         matrix = view_projection(view, projection, self.width, self.height)
         vp = _column_major(matrix)
-        eye = _eye(view)
         self._fbo.use()
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         ctx.front_face = "cw"
         self._fbo.clear(*BACKGROUND_RGB, 1.0, depth=1.0)
-        if self._static_vao is not None:
-            self._static_program["u_view_projection"].write(vp)
-            self._static_program["u_eye"].value = eye
-            for first, count in draw_ranges(visible_cells(self._mesh.cell_corners, matrix), self._mesh.cell_starts):
-                self._static_vao.render(first=first, vertices=count)
+        if self._mesh is not None:
+            self._flat_program["u_view_projection"].write(vp)
+            self._flat_program["u_eye"].value = _eye(view)
+            self._smooth_program["u_view_projection"].write(vp)
+            selection = self._selection
+            if selection.update(view, projection, matrix) and len(selection.triangles) > 0:
+                self._static_buffers[1].write(selection.triangles.tobytes())
+            triangles, n_flat = selection.triangles, selection.n_flat
+            if n_flat > 0:
+                self._static_vaos[False].render(vertices=3 * n_flat)
+            if len(triangles) > n_flat:
+                self._static_vaos[True].render(first=3 * n_flat, vertices=3 * (len(triangles) - n_flat))
         if link_positions is not None:
-            self._draw_links(vp, eye, link_positions, link_orientations)
+            self._draw_links(vp, link_positions, link_orientations)
         source = self._fbo
         if self._resolve is not None:
             ctx.copy_framebuffer(self._resolve, self._fbo)
             source = self._resolve
-        source.read_into(frame, components=3, alignment=1)
+        source.read_into(self._rgba, components=4, alignment=1)
+        cv2.cvtColor(self._rgba, cv2.COLOR_RGBA2RGB, dst=frame)  # drops alpha; the shaders write BGR
         return frame
 
-    def _draw_links(
-        self, vp: bytes, eye: tuple[float, float, float], positions: np.ndarray, orientations: Optional[np.ndarray]
-    ) -> None:
+    def _draw_links(self, vp: bytes, positions: np.ndarray, orientations: Optional[np.ndarray]) -> None:
         if self._link_vao is None:
             raise ValueError("render: link poses given but no snake set (call set_snake first)")
         n = len(self._links)
@@ -617,7 +785,6 @@ class GLRenderer:
         self._link_data[:, :16] = models.transpose(0, 2, 1).reshape(n, 16)
         self._link_instances.write(self._link_data.tobytes())
         self._link_program["u_view_projection"].write(vp)
-        self._link_program["u_eye"].value = eye
         self._link_vao.render(instances=n)
 
     # ------------------------------------------------------------------------- teardown ---
@@ -626,7 +793,7 @@ class GLRenderer:
         for obj in reversed(self._objects):
             obj.release()
         self._objects.clear()
-        self._static_vao = self._link_vao = None
+        self._static_vaos, self._mesh, self._link_vao = {}, None, None
         if getattr(self, "_ctx", None) is not None:
             self._ctx.release()
             self._ctx = None

@@ -27,6 +27,7 @@ from harness.config.schema import CameraConfig, VideoConfig
 from harness.core.bullet import RENDERER_TINY, pybullet, renderer_flag
 from harness.core.names import MODE_NC, MODE_NDC, MODE_PDC
 from harness.experiment.glrender import GLRenderer, RendererUnavailable
+from harness.worlds.kind import kind_of
 
 log = logging.getLogger(__name__)
 
@@ -187,8 +188,16 @@ class GLFrames:
 def frame_source(scene: Any, cfg: VideoConfig, ground_half_size_m: float, threads: int | None = None) -> FrameSource:
     """The frame source `cfg.renderer` asks for, for a built scene (client, world, snake, and
     the PyBullet renderer `prepare_renderer` chose). "auto" and "gl" try the OpenGL renderer
-    and fall back to PyBullet's when no EGL context can be made (a warning for "gl")."""
-    if cfg.renderer in (RENDERER_AUTO, RENDERER_GL):
+    and fall back to PyBullet's when no EGL context can be made (a warning for "gl").
+
+    The OpenGL renderer draws the world as built, so a world whose obstacles move during a
+    trial (loose rocks, `freeze: false`) is drawn by PyBullet's renderer, which sees them
+    where they are (a warning for "gl")."""
+    if cfg.renderer in (RENDERER_AUTO, RENDERER_GL) and kind_of(scene.world.config).moving_obstacles(scene.world.config):
+        (log.warning if cfg.renderer == RENDERER_GL else log.info)(
+            "the OpenGL renderer draws obstacles where they were built, and these can move; using PyBullet's renderer"
+        )
+    elif cfg.renderer in (RENDERER_AUTO, RENDERER_GL):
         try:
             gl = GLRenderer(cfg.width, cfg.height, threads=threads)
         except RendererUnavailable as exc:

@@ -162,3 +162,52 @@ def test_peg_array_agrees_with_tiny_renderer(gl_renderer, tmp_path: Path) -> Non
     assert tiny_pegs.mean() > 0.02, "the pegs are hardly in view: the scene is set up wrong"
     assert abs(tiny_pegs.mean() - gl_pegs.mean()) <= MAX_COVERAGE_GAP
     assert peg_iou >= MIN_CYLINDER_IOU
+
+
+def test_culling_leaves_the_picture_unchanged(gl_renderer, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Frames along a camera path over the pile, drawn with the renderer's choice of triangles
+    (kept while the camera moves little), equal frames drawn with every triangle sent."""
+    from harness.experiment import glrender
+
+    recipe, _ = world_recipe(PILE, WORLD_SEED, tmp_path)
+    client = new_client(240.0)
+    try:
+        camera = FollowCamera(client, CameraConfig(), WIDTH, HEIGHT)
+        views = [camera.view(np.array([-0.6 + 0.006 * k, -0.3 + 0.004 * k, 0.0])) for k in range(40)]
+    finally:
+        client.disconnect()
+    gl_renderer.set_world(recipe, PILE.extent_m + GROUND_VISUAL_MARGIN_M)
+    culled = [gl_renderer.render(view, camera.projection).copy() for view in views]
+    choices = gl_renderer._selection.choices
+    sent = len(gl_renderer._selection.triangles)
+
+    monkeypatch.setattr(glrender, "visible_bodies", lambda low, high, *_: np.ones(len(low), dtype=bool))
+    monkeypatch.setattr(glrender, "BACK_FACE_MARGIN_M", 1e9)
+    gl_renderer.set_world(recipe, PILE.extent_m + GROUND_VISUAL_MARGIN_M)
+    everything = [gl_renderer.render(view, camera.projection).copy() for view in views]
+    assert len(gl_renderer._selection.triangles) == len(gl_renderer._mesh.triangles) > 2 * sent
+    assert 2 <= choices < len(views), "the choice was never kept, or never made again, along the path"
+    for k, (a, b) in enumerate(zip(culled, everything)):
+        assert np.array_equal(a, b), f"frame {k}: {np.count_nonzero((a != b).any(axis=2))} pixels differ"
+
+
+@pytest.mark.parametrize("renderer", ["gl", "auto"])
+def test_loose_rocks_are_drawn_by_pybullet(tmp_path: Path, caplog: pytest.LogCaptureFixture, renderer: str) -> None:
+    """The OpenGL renderer draws rocks where they were built: with loose rocks (`freeze: false`)
+    the video falls back to PyBullet's renderer, which sees them where they are."""
+    from harness.config.schema import ExperimentConfig, VideoConfig
+    from harness.experiment.render import GLFrames, frame_source
+    from harness.sim.scene import build_scene
+
+    world = RockPileWorld(rocks=20, region_m=[1.0, 1.0], freeze=False)
+    video = VideoConfig(renderer=renderer)
+    scene = build_scene(ExperimentConfig(world=world, video=video), WORLD_SEED, tmp_path, video=video)
+    try:
+        with caplog.at_level(logging.INFO, logger="harness.experiment.render"):
+            source = frame_source(scene, video, world.extent_m + GROUND_VISUAL_MARGIN_M)
+        assert not isinstance(source, GLFrames) and source.name in ("tiny", "egl")
+        level = logging.WARNING if renderer == "gl" else logging.INFO
+        assert any(r.levelno == level and "can move" in r.getMessage() for r in caplog.records)
+        source.close()
+    finally:
+        scene.client.disconnect()
