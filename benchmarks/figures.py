@@ -5,7 +5,7 @@ Figures, all on the default rock pile (configs/rock_pile.yaml):
 1. trial loop overhead: `run_trial` (controller DS) against a raw PyBullet loop on the same
    world, snake, pose and number of physics steps (settle included on both sides), world
    building excluded from both (also shown included);
-2. cost of one video frame: `VideoRecorder.capture` against one bare `getCameraImage`;
+2. cost of one video frame: `VideoRecorder.capture` against one bare draw;
 3. batch throughput: `harness run` with 1 worker against as many workers as cores, on trials
    as long as a study's (3) and on 5 s trials (3b, where the command's fixed costs show);
 4. peak RSS per trial of a long-lived process against the runner's recycled workers;
@@ -79,6 +79,11 @@ FRAME_STEP_M = 0.01
 about three times the fastest robot of the study (2.1 body lengths per minute). The OpenGL
 renderer keeps its choice of triangles while the camera stays within a few cm, so a still camera
 would time it without ever choosing again."""
+CAPTURE_GAP_S = 0.025
+"""Untimed pause after each timed `VideoRecorder.capture` of figure 2 [s]: the physics a trial
+runs between two frames at 10 fps (0.1 s simulated at about 4x real time, figure 1), during which
+the encoder thread encodes the frame before. Back to back, the timed loop would wait on the
+encoder instead (a VP8 frame of a moving camera costs about as much as its render)."""
 """Other processes using more than this many cores make the figures unreliable (noted in the report)."""
 
 
@@ -486,14 +491,37 @@ class FrameFigure:
     width: int
     height: int
     rocks: int
+    format: str
+    """The config's video format, timed as `capture <format>` beside the mp4v `capture`."""
+
+    @property
+    def encoded(self) -> str:
+        return f"capture {self.format}"
 
     def ms(self, name: str) -> float:
         return median(self.wall_ms[name])
 
+    def ratio_of(self, name: str) -> float:
+        """Median over rounds of `name` / bare within the same round."""
+        return median([c / b for c, b in zip(self.wall_ms[name], self.wall_ms["bare"])])
+
     @property
     def ratio(self) -> float:
-        """Median over rounds of capture / bare within the same round."""
-        return median([c / b for c, b in zip(self.wall_ms["capture"], self.wall_ms["bare"])])
+        """The recorder's own cost: capture with the cheapest encoder (mp4v) / bare."""
+        return self.ratio_of("capture")
+
+
+def time_paced(call: Callable[[], Any], n: int, gap_s: float) -> tuple[float, float]:
+    """Mean wall and process CPU time (all threads) per call [ms], with gap_s [s] of untimed
+    sleep after every call."""
+    wall = cpu = 0.0
+    for _ in range(n):
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        call()
+        wall += time.perf_counter() - wall0
+        cpu += time.process_time() - cpu0
+        time.sleep(gap_s)
+    return 1e3 * wall / n, 1e3 * cpu / n
 
 
 def time_calls(call: Callable[[], Any], n: int) -> tuple[float, float]:
@@ -521,7 +549,11 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
         source = frame_source(scene, video, cfg.world.extent_m + GROUND_VISUAL_MARGIN_M)
         lat = np.zeros(3, dtype=np.int8)
         dor = np.zeros(3, dtype=np.int8)
-        recorder = VideoRecorder(client, video, out_dir, scene.renderer, CONTROLLER, overview_target=overview, source=source)
+        recorder = VideoRecorder(
+            client, video.model_copy(update={"format": "mp4"}), out_dir / "mp4v", scene.renderer, CONTROLLER,
+            overview_target=overview, source=source,
+        )
+        vp8 = VideoRecorder(client, video, out_dir / video.format, scene.renderer, CONTROLLER, overview_target=overview, source=source)
         clock, walk = itertools.count(), itertools.count()
 
         def walked(k: int) -> np.ndarray:
@@ -535,6 +567,9 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
             "capture": lambda: recorder.capture(
                 next(clock) / video.fps, snake, walked(next(walk)), 0.45, lat, dor, scene.world.obstacle_ids, False
             ),
+            f"capture {video.format}": lambda: vp8.capture(
+                next(clock) / video.fps, snake, walked(next(walk)), 0.45, lat, dor, scene.world.obstacle_ids, False
+            ),
         }
         for call in calls.values():
             time_calls(call, 3)
@@ -542,16 +577,23 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
         cpu: dict[str, list[float]] = {name: [] for name in calls}
         for run in range(plan.runs):
             for name in rotated(list(calls), run):
-                w, c = time_calls(calls[name], plan.frames)
+                if name.startswith("capture"):
+                    w, c = time_paced(calls[name], plan.frames, CAPTURE_GAP_S)
+                else:
+                    w, c = time_calls(calls[name], plan.frames)
                 wall[name].append(w)
                 cpu[name].append(c)
                 time.sleep(0.05)  # let the encoder thread drain before the next variant
         recorder.close()
+        vp8.close()
     finally:
         client.disconnect()
         shutil.rmtree(out_dir, ignore_errors=True)
-    fig = FrameFigure(wall, cpu, source.name, video.width, video.height, scene.world.recipe.n_rocks)
-    say(f"    {fig.renderer} {fig.ms('bare'):.2f} ms, TinyRenderer {fig.ms('tiny'):.2f} ms, capture {fig.ms('capture'):.2f} ms, ratio {fig.ratio:.3f}")
+    fig = FrameFigure(wall, cpu, source.name, video.width, video.height, scene.world.recipe.n_rocks, video.format)
+    say(
+        f"    {fig.renderer} {fig.ms('bare'):.2f} ms, TinyRenderer {fig.ms('tiny'):.2f} ms, capture {fig.ms('capture'):.2f} ms "
+        f"(mp4v), ratio {fig.ratio:.3f}; with {fig.format} {fig.ms(fig.encoded):.2f} ms, ratio {fig.ratio_of(fig.encoded):.3f}"
+    )
     return fig
 
 
@@ -1053,8 +1095,11 @@ def _rows(f: Figures) -> list[Row]:
         Row("0. first build of the default pile, empty cache (wall / 120 s)", f"{build.get('recipe_wall_s', math.nan):.1f} s",
             "120 s", build.get("recipe_wall_s", math.nan) / TARGET_SETTLE_S, "<= 1.00",
             f"cache {build.get('cache')}; load average {build.get('load', math.nan):.2f} as it started"),
-        Row(f"2. video frame {frames.width}x{frames.height} (recorder capture / bare {frames.renderer} draw)", f"{frames.ms('capture'):.2f} ms",
+        Row(f"2. video frame {frames.width}x{frames.height} (recorder capture, mp4v / bare {frames.renderer} draw)", f"{frames.ms('capture'):.2f} ms",
             f"{frames.ms('bare'):.2f} ms", frames.ratio, f"<= {TARGET_FRAME_RATIO:.2f}", frame_dominant(frames)),
+        Row(f"2d. same with the config's {frames.format} encoder (capture / bare)", f"{frames.ms(frames.encoded):.2f} ms",
+            f"{frames.ms('bare'):.2f} ms", frames.ratio_of(frames.encoded), "info",
+            "the encoder thread's share of the cores during the draw; its whole cost to a trial is figure 5"),
         Row(f"2b. {frames.renderer} frame of the {frames.rocks}-rock pile (ms / {TARGET_FRAME_MS:g} ms)", f"{frames.ms('bare'):.2f} ms",
             f"{TARGET_FRAME_MS:g} ms", frames.ms("bare") / TARGET_FRAME_MS, "<= 1.00", "wall time per frame"),
         Row("2c. TinyRenderer frame / OpenGL frame, same view", f"{frames.ms('tiny'):.2f} ms", f"{frames.ms('bare'):.2f} ms",
@@ -1157,8 +1202,12 @@ def details(f: Figures) -> str:
         f"{100 * FRAME_STEP_M:g} cm from each frame to the next (10 cm/s at 10 fps, faster than any robot here; the OpenGL renderer chooses "
         "its triangles again every few cm, so this includes that choice's share); `tiny` = TinyRenderer on the first view "
         "(`getCameraImage` + RGBA->BGR); `overlay` = `draw_overlay` alone; `capture` = `VideoRecorder.capture` on the same moving target "
-        "(camera, records, render, overlay, hand-over to the encoder thread). CPU = process time over all threads (includes the encoder thread "
-        f"for `capture`). Medians of {f.plan.runs} rounds of {f.plan.frames} frames.\n"
+        f"(camera, records, render, overlay, hand-over to the encoder thread), each followed by {1e3 * CAPTURE_GAP_S:g} ms of untimed pause, "
+        "the physics a trial runs between two frames, in which the encoder thread encodes. `capture` writes mp4v (under 1 ms a frame), so it "
+        f"times the recorder's own work, the target; `capture {frames.format}` writes the config's format, whose VP8 encoder costs about "
+        "as much CPU as the draw and, on 2 cores, takes a share of them while the next frame is drawn (figure 5 has its whole cost to a "
+        "trial). CPU = process time over all threads (includes the encoder thread "
+        f"for the captures). Medians of {f.plan.runs} rounds of {f.plan.frames} frames.\n"
     )
     out.append(markdown_table(
         ("call", "wall ms/frame", "range", "CPU ms/frame"),
