@@ -80,10 +80,17 @@ about three times the fastest robot of the study (2.1 body lengths per minute). 
 renderer keeps its choice of triangles while the camera stays within a few cm, so a still camera
 would time it without ever choosing again."""
 CAPTURE_GAP_S = 0.025
-"""Untimed pause after each timed `VideoRecorder.capture` of figure 2 [s]: the physics a trial
-runs between two frames at 10 fps (0.1 s simulated at about 4x real time, figure 1), during which
-the encoder thread encodes the frame before. Back to back, the timed loop would wait on the
-encoder instead (a VP8 frame of a moving camera costs about as much as its render)."""
+"""Untimed pause after each timed draw and `VideoRecorder.capture` of figure 2 [s]: the physics a
+trial runs between two frames at 10 fps (0.1 s simulated at about 4x real time, figure 1), during
+which the encoder thread encodes the frame before. Back to back, the timed loop would wait on the
+encoder instead (a VP8 frame of a moving camera costs about as much as its render). The bare draw
+pauses alike, so that both sides start each frame from the same state (rasterizer threads
+asleep, caches cold); `bare, back to back` shows the draw without the pauses."""
+BACK_TO_BACK = "bare, back to back"
+"""Figure 2's bare draw without pauses: the renderer's frame time as frame benchmarks take it,
+the target's figure (the trial's rhythm is `bare`)."""
+PACED = ("bare", "capture")
+"""The calls of figure 2 timed with CAPTURE_GAP_S after each (and every `capture <format>`)."""
 """Other processes using more than this many cores make the figures unreliable (noted in the report)."""
 
 
@@ -555,35 +562,44 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
         )
         vp8 = VideoRecorder(client, video, out_dir / video.format, scene.renderer, CONTROLLER, overview_target=overview, source=source)
         clock, walk = itertools.count(), itertools.count()
+        captured = {id(recorder): 0, id(vp8): 0}
 
         def walked(k: int) -> np.ndarray:
             """The centroid k frames along a walk of FRAME_STEP_M per frame, back and forth over 2 m."""
             return centroid + [FRAME_STEP_M * abs(k % 400 - 200), 0.0, 0.0]
 
+        def capture(rec: VideoRecorder) -> None:
+            captured[id(rec)] += 1
+            rec.capture(next(clock) / video.fps, snake, walked(next(walk)), 0.45, lat, dor, scene.world.obstacle_ids, False)
+
+        def drain(timeout_s: float = 10.0) -> None:
+            """Wait until both encoder threads have written every frame captured so far."""
+            deadline = time.perf_counter() + timeout_s
+            while any(rec.frames < captured[id(rec)] for rec in (recorder, vp8)) and time.perf_counter() < deadline:
+                time.sleep(0.005)
+
         calls: dict[str, Callable[[], Any]] = {
             "bare": lambda: source.render(camera.view(walked(next(walk))), projection),
+            BACK_TO_BACK: lambda: source.render(camera.view(walked(next(walk))), projection),
             "tiny": lambda: tiny.render(view, projection),
             "overlay": lambda: draw_overlay(tiny.frame, 12.3, CONTROLLER, 0.45, lat, dor),
-            "capture": lambda: recorder.capture(
-                next(clock) / video.fps, snake, walked(next(walk)), 0.45, lat, dor, scene.world.obstacle_ids, False
-            ),
-            f"capture {video.format}": lambda: vp8.capture(
-                next(clock) / video.fps, snake, walked(next(walk)), 0.45, lat, dor, scene.world.obstacle_ids, False
-            ),
+            "capture": lambda: capture(recorder),
+            f"capture {video.format}": lambda: capture(vp8),
         }
         for call in calls.values():
             time_calls(call, 3)
+        drain()
         wall: dict[str, list[float]] = {name: [] for name in calls}
         cpu: dict[str, list[float]] = {name: [] for name in calls}
         for run in range(plan.runs):
             for name in rotated(list(calls), run):
-                if name.startswith("capture"):
+                if name in PACED or name.startswith("capture"):
                     w, c = time_paced(calls[name], plan.frames, CAPTURE_GAP_S)
                 else:
                     w, c = time_calls(calls[name], plan.frames)
                 wall[name].append(w)
                 cpu[name].append(c)
-                time.sleep(0.05)  # let the encoder thread drain before the next variant
+                drain()  # no encoding left over to slow the next variant
         recorder.close()
         vp8.close()
     finally:
@@ -591,7 +607,7 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
         shutil.rmtree(out_dir, ignore_errors=True)
     fig = FrameFigure(wall, cpu, source.name, video.width, video.height, scene.world.recipe.n_rocks, video.format)
     say(
-        f"    {fig.renderer} {fig.ms('bare'):.2f} ms, TinyRenderer {fig.ms('tiny'):.2f} ms, capture {fig.ms('capture'):.2f} ms "
+        f"    {fig.renderer} {fig.ms(BACK_TO_BACK):.2f} ms back to back, {fig.ms('bare'):.2f} ms paced, TinyRenderer {fig.ms('tiny'):.2f} ms, capture {fig.ms('capture'):.2f} ms "
         f"(mp4v), ratio {fig.ratio:.3f}; with {fig.format} {fig.ms(fig.encoded):.2f} ms, ratio {fig.ratio_of(fig.encoded):.3f}"
     )
     return fig
@@ -1100,10 +1116,14 @@ def _rows(f: Figures) -> list[Row]:
         Row(f"2d. same with the config's {frames.format} encoder (capture / bare)", f"{frames.ms(frames.encoded):.2f} ms",
             f"{frames.ms('bare'):.2f} ms", frames.ratio_of(frames.encoded), "info",
             "the encoder thread's share of the cores during the draw; its whole cost to a trial is figure 5"),
-        Row(f"2b. {frames.renderer} frame of the {frames.rocks}-rock pile (ms / {TARGET_FRAME_MS:g} ms)", f"{frames.ms('bare'):.2f} ms",
-            f"{TARGET_FRAME_MS:g} ms", frames.ms("bare") / TARGET_FRAME_MS, "<= 1.00", "wall time per frame"),
-        Row("2c. TinyRenderer frame / OpenGL frame, same view", f"{frames.ms('tiny'):.2f} ms", f"{frames.ms('bare'):.2f} ms",
-            frames.ms("tiny") / frames.ms("bare"), "info"),
+        Row(f"2b. {frames.renderer} frame of the {frames.rocks}-rock pile, back to back (ms / {TARGET_FRAME_MS:g} ms)",
+            f"{frames.ms(BACK_TO_BACK):.2f} ms", f"{TARGET_FRAME_MS:g} ms", frames.ms(BACK_TO_BACK) / TARGET_FRAME_MS, "<= 1.00",
+            "wall time per frame, frames drawn one after another"),
+        Row(f"2e. same, {1e3 * CAPTURE_GAP_S:g} ms of pause after each frame (ms / {TARGET_FRAME_MS:g} ms)", f"{frames.ms('bare'):.2f} ms",
+            f"{TARGET_FRAME_MS:g} ms", frames.ms("bare") / TARGET_FRAME_MS, "info",
+            "a trial's rhythm: the draw starts with the rasterizer's threads asleep"),
+        Row("2c. TinyRenderer frame / OpenGL frame, back to back", f"{frames.ms('tiny'):.2f} ms", f"{frames.ms(BACK_TO_BACK):.2f} ms",
+            frames.ms("tiny") / frames.ms(BACK_TO_BACK), "info"),
         Row(f"3. batch throughput, {batch.describe()} ({cores} workers / 1 worker)", f"{batch.rate(cores):.1f} trials/min",
             f"{batch.rate(1):.1f} trials/min", batch.speedup(cores), f">= {TARGET_BATCH_SPEEDUP:.1f}", batch_dominant(batch, cores, side)),
         Row(f"3b. same, {short.describe()}", f"{short.rate(cores):.1f} trials/min", f"{short.rate(1):.1f} trials/min",
@@ -1202,8 +1222,9 @@ def details(f: Figures) -> str:
         f"{100 * FRAME_STEP_M:g} cm from each frame to the next (10 cm/s at 10 fps, faster than any robot here; the OpenGL renderer chooses "
         "its triangles again every few cm, so this includes that choice's share); `tiny` = TinyRenderer on the first view "
         "(`getCameraImage` + RGBA->BGR); `overlay` = `draw_overlay` alone; `capture` = `VideoRecorder.capture` on the same moving target "
-        f"(camera, records, render, overlay, hand-over to the encoder thread), each followed by {1e3 * CAPTURE_GAP_S:g} ms of untimed pause, "
-        "the physics a trial runs between two frames, in which the encoder thread encodes. `capture` writes mp4v (under 1 ms a frame), so it "
+        f"(camera, records, render, overlay, hand-over to the encoder thread). `bare` and the captures are each followed by {1e3 * CAPTURE_GAP_S:g} ms "
+        "of untimed pause, the physics a trial runs between two frames, in which the encoder thread encodes; `bare, back to back` is "
+        "the same draw without the pauses. `capture` writes mp4v (under 1 ms a frame), so it "
         f"times the recorder's own work, the target; `capture {frames.format}` writes the config's format, whose VP8 encoder costs about "
         "as much CPU as the draw and, on 2 cores, takes a share of them while the next frame is drawn (figure 5 has its whole cost to a "
         "trial). CPU = process time over all threads (includes the encoder thread "
