@@ -1098,8 +1098,8 @@ def _rows(f: Figures) -> list[Row]:
     harness_loop = f"{median([t.loop_s for t in loop.harness]):.3f} s"
     return [
         Row("1. trial loop, world build excluded (harness / raw serpenoid loop)", harness_loop,
-            f"{median([t.loop_s for t in loop.serpenoid]):.3f} s", loop.ratio(loop.serpenoid), f"<= {TARGET_LOOP_RATIO:.2f}",
-            loop_dominant(f)),
+            f"{median([t.loop_s for t in loop.serpenoid]):.3f} s", loop.ratio(loop.serpenoid), "info",
+            "its contacts differ from the harness's, so its physics does; the target is row 1b"),
         Row("1b. same, raw loop replays the harness's own commands (identical physics)", harness_loop,
             f"{median([t.loop_s for t in loop.replay]):.3f} s", loop.ratio(loop.replay), f"<= {TARGET_LOOP_RATIO:.2f}",
             loop_dominant(f)),
