@@ -568,6 +568,9 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
             """The centroid k frames along a walk of FRAME_STEP_M per frame, back and forth over 2 m."""
             return centroid + [FRAME_STEP_M * abs(k % 400 - 200), 0.0, 0.0]
 
+        def draw() -> None:
+            source.render(camera.view(walked(next(walk))), projection)
+
         def capture(rec: VideoRecorder) -> None:
             captured[id(rec)] += 1
             rec.capture(next(clock) / video.fps, snake, walked(next(walk)), 0.45, lat, dor, scene.world.obstacle_ids, False)
@@ -579,8 +582,8 @@ def figure_frames(ctx: Context, plan: Plan) -> FrameFigure:
                 time.sleep(0.005)
 
         calls: dict[str, Callable[[], Any]] = {
-            "bare": lambda: source.render(camera.view(walked(next(walk))), projection),
-            BACK_TO_BACK: lambda: source.render(camera.view(walked(next(walk))), projection),
+            "bare": draw,
+            BACK_TO_BACK: draw,
             "tiny": lambda: tiny.render(view, projection),
             "overlay": lambda: draw_overlay(tiny.frame, 12.3, CONTROLLER, 0.45, lat, dor),
             "capture": lambda: capture(recorder),

@@ -544,9 +544,8 @@ class TriangleSelection:
     def update(self, view: Sequence[float], projection: Sequence[float], view_projection_matrix: np.ndarray) -> bool:
         """Choose for this frame's camera, or keep the last choice while it is valid (see the
         class). Returns True when the choice changed."""
-        v = np.asarray(view, dtype=np.float64).reshape(4, 4).T
-        rotation = v[:3, :3]
-        eye = -rotation.T @ v[:3, 3]
+        rotation = np.asarray(view, dtype=np.float64).reshape(4, 4).T[:3, :3]
+        eye = np.array(_eye(view))
         projection = tuple(float(x) for x in projection)
         if self._eye is not None and projection == self._projection:
             turn = float(np.abs(rotation - self._rotation).max())
