@@ -295,9 +295,21 @@ class FlatWorld(WorldBase):
 
 
 class PegArrayWorld(WorldBase):
-    """The paper's planar environment: vertical cylinders at random positions."""
+    """The paper's planar environment: vertical cylinders at random positions (or, as a
+    diagnostic of peg spacing against the body's wave, on a hexagonal lattice)."""
 
     type: Literal["peg_array"] = Field("peg_array", description="world kind")
+    layout: Literal["random", "hexagonal"] = Field(
+        "random",
+        description=(
+            "random: density_per_m2 pegs, uniform, min_spacing_m apart (the paper's array); "
+            "hexagonal: a triangular lattice of pitch lattice_spacing_m at a seeded offset and "
+            "rotation (density_per_m2, min_spacing_m and max_attempts unused)"
+        ),
+    )
+    lattice_spacing_m: Optional[float] = Field(
+        None, gt=0, description="hexagonal layout: distance between neighbouring peg centres [m]"
+    )
     region_m: list[float] = Field([3.0, 3.0], min_length=2, max_length=2, description="[x, y] size of the array [m]")
     density_per_m2: float = Field(4.0, ge=0, description="pegs per square metre [1/m^2]")
     diameter_m: float = Field(0.05, gt=0, le=1, description="peg diameter [m]")
@@ -314,6 +326,15 @@ class PegArrayWorld(WorldBase):
             raise ValueError(
                 f"min_spacing_m: must exceed diameter_m (got {self.min_spacing_m} <= {self.diameter_m})"
             )
+        if self.layout == "hexagonal":
+            if self.lattice_spacing_m is None:
+                raise ValueError("lattice_spacing_m: required by layout: hexagonal")
+            if self.lattice_spacing_m <= self.diameter_m:
+                raise ValueError(
+                    f"lattice_spacing_m: must exceed diameter_m (got {self.lattice_spacing_m} <= {self.diameter_m})"
+                )
+        elif self.lattice_spacing_m is not None:
+            raise ValueError("lattice_spacing_m: only for layout: hexagonal (the random layout uses min_spacing_m)")
         return self
 
 

@@ -1,4 +1,6 @@
-"""Peg positions of the planar peg array: rejection sampling with a minimum spacing."""
+"""Peg positions of the planar peg array: rejection sampling with a minimum spacing (the paper's
+random array), or a hexagonal lattice at a seeded offset and rotation (a diagnostic of peg
+spacing against the body's wave)."""
 
 from __future__ import annotations
 
@@ -11,8 +13,16 @@ from harness.core.errors import WorldBuildError
 
 
 def peg_count(cfg: PegArrayWorld) -> int:
-    """Pegs requested: density [1/m^2] times the region's area [m^2], rounded to nearest [-]."""
-    return int(round(cfg.density_per_m2 * cfg.region_m[0] * cfg.region_m[1]))
+    """Pegs requested: density [1/m^2] times the region's area [m^2], rounded to nearest [-]. For
+    the hexagonal layout, the lattice's density 2 / (sqrt 3 d^2) times the area (the drawn count
+    differs by the pegs cut at the region's edges)."""
+    density = cfg.density_per_m2 if cfg.layout == "random" else lattice_density(cfg.lattice_spacing_m)
+    return int(round(density * cfg.region_m[0] * cfg.region_m[1]))
+
+
+def lattice_density(spacing_m: float) -> float:
+    """Pegs per square metre of a hexagonal lattice of pitch `spacing_m` [1/m^2]."""
+    return 2.0 / (math.sqrt(3.0) * spacing_m * spacing_m)
 
 
 def packing_bound(cfg: PegArrayWorld) -> int:
@@ -25,8 +35,10 @@ def packing_bound(cfg: PegArrayWorld) -> int:
 
 def check_packing(cfg: PegArrayWorld) -> int:
     """The pegs requested; raises WorldBuildError when more than `packing_bound` are asked for
-    (they could never fit, whatever the draws)."""
+    (they could never fit, whatever the draws). A lattice always fits."""
     wanted = peg_count(cfg)
+    if cfg.layout == "hexagonal":
+        return wanted
     bound = packing_bound(cfg)
     if wanted > bound:
         raise WorldBuildError(
@@ -37,6 +49,38 @@ def check_packing(cfg: PegArrayWorld) -> int:
 
 
 def sample_peg_positions(cfg: PegArrayWorld, rng: np.random.Generator) -> np.ndarray:
+    """(n, 2) peg centres [m] of the configured layout (`random_positions` or
+    `lattice_positions`)."""
+    if cfg.layout == "hexagonal":
+        return lattice_positions(cfg, rng)
+    return random_positions(cfg, rng)
+
+
+def lattice_positions(cfg: PegArrayWorld, rng: np.random.Generator) -> np.ndarray:
+    """(n, 2) centres [m] of a hexagonal lattice of pitch lattice_spacing_m inside the region_m
+    rectangle centred on the origin, rotated by a uniform angle in [0, pi/3) (the lattice's
+    symmetry) and shifted by a uniform point of one cell: every heading and offset of the robot
+    against the lattice is equally likely. Elementwise IEEE arithmetic and `math`'s cos and sin,
+    so the positions do not depend on the machine's BLAS (docs/MODEL.md, "Reproducible builds")."""
+    d = float(cfg.lattice_spacing_m)
+    angle = float(rng.uniform(0.0, math.pi / 3.0))
+    shift_i, shift_j = (float(v) for v in rng.uniform(0.0, 1.0, size=2))
+    half_x, half_y = cfg.region_m[0] / 2.0, cfg.region_m[1] / 2.0
+    reach = math.hypot(half_x, half_y) + 2.0 * d
+    n = int(math.ceil(reach / (d * math.sqrt(3.0) / 2.0))) + 1
+    idx = np.arange(-n, n + 1, dtype=np.float64)
+    i, j = np.meshgrid(idx + shift_i, idx + shift_j, indexing="ij")
+    # lattice basis (d, 0) and (d/2, d sqrt(3)/2)
+    x = i * d + j * (d / 2.0)
+    y = j * (d * math.sqrt(3.0) / 2.0)
+    c, s = math.cos(angle), math.sin(angle)
+    xr = x * c - y * s
+    yr = x * s + y * c
+    inside = (np.abs(xr) <= half_x) & (np.abs(yr) <= half_y)
+    return np.stack([xr[inside], yr[inside]], axis=1)
+
+
+def random_positions(cfg: PegArrayWorld, rng: np.random.Generator) -> np.ndarray:
     """(n, 2) peg centres [m], uniform in the region_m rectangle centred on the origin, no two
     closer than min_spacing_m.
 

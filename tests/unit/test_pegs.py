@@ -9,7 +9,7 @@ import pytest
 
 from harness.config.schema import PegArrayWorld
 from harness.core.errors import WorldBuildError
-from harness.worlds.pegs import packing_bound, sample_peg_positions
+from harness.worlds.pegs import lattice_density, packing_bound, peg_count, sample_peg_positions
 from harness.worlds.tiles import MAX_SHAPES_PER_BODY, spatial_tiles
 
 
@@ -33,6 +33,43 @@ def test_sampling_is_seeded():
     b = sample_peg_positions(cfg, np.random.default_rng(1))
     c = sample_peg_positions(cfg, np.random.default_rng(2))
     assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_hexagonal_layout_is_a_lattice_of_the_pitch_filling_the_region():
+    cfg = PegArrayWorld(region_m=[6.0, 4.0], layout="hexagonal", lattice_spacing_m=0.3)
+    positions = sample_peg_positions(cfg, np.random.default_rng(5))
+    assert np.all(np.abs(positions) <= [3.0, 2.0])
+    assert _min_gap(positions) == pytest.approx(0.3, rel=1e-9)
+    # every peg away from the edges has six neighbours at the pitch
+    d = np.sqrt(np.sum((positions[:, None, :] - positions[None, :, :]) ** 2, axis=2))
+    interior = np.all(np.abs(positions) <= [2.5, 1.5], axis=1)
+    neighbours = np.sum(np.abs(d - 0.3) < 1e-9, axis=1)
+    assert interior.sum() > 50 and np.all(neighbours[interior] == 6)
+    # the count is the lattice's density over the area, up to the pegs cut at the edges
+    assert abs(len(positions) - peg_count(cfg)) <= 0.05 * peg_count(cfg)
+    assert peg_count(cfg) == round(lattice_density(0.3) * 24.0)
+
+
+def test_hexagonal_layout_is_seeded_in_offset_and_rotation():
+    cfg = PegArrayWorld(region_m=[2.0, 2.0], layout="hexagonal", lattice_spacing_m=0.25)
+    a = sample_peg_positions(cfg, np.random.default_rng(1))
+    b = sample_peg_positions(cfg, np.random.default_rng(1))
+    c = sample_peg_positions(cfg, np.random.default_rng(2))
+    assert np.array_equal(a, b)
+    assert len(a) != len(c) or not np.allclose(np.sort(a, axis=0), np.sort(c, axis=0))
+
+
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"layout": "hexagonal"}, "lattice_spacing_m: required"),
+        ({"layout": "hexagonal", "lattice_spacing_m": 0.04}, "lattice_spacing_m: must exceed diameter_m"),
+        ({"lattice_spacing_m": 0.3}, "lattice_spacing_m: only for layout: hexagonal"),
+    ],
+)
+def test_hexagonal_layout_fields_are_checked_at_load(fields, message):
+    with pytest.raises(ValueError, match=message):
+        PegArrayWorld(**fields)
 
 
 def test_packing_bound_holds_for_a_hexagonal_lattice_and_rejects_more_at_once():
