@@ -6,6 +6,9 @@ seed: 2020
 controllers: [NC, NDC, PDC, DS]
 world:
   file: worlds/rock_pile.yaml
+snake:
+  skin:                  # the protective skin (docs/MODEL.md, "Contacts per environment")
+    along_ratio: 0.75    # along / across; unpublished: declared range 0.5-1.0, the middle
 controller:
   lateral:
     nominal_amplitude_rad: 0.6283185307179586   # pi/5

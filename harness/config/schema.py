@@ -44,7 +44,15 @@ class SkinConfig(Strict):
 
     friction: float = Field(0.9, gt=0, le=5, description="lateral friction coefficient across the body [-]")
     along_ratio: float = Field(
-        0.3, gt=0, le=1, description="friction along the body axis divided by friction across it [-]"
+        0.3,
+        gt=0,
+        le=1,
+        description=(
+            "friction along the body axis divided by friction across it [-] (the default 0.3 is the "
+            "harness's old choice for flat-ground progress, outside the skin's declared range 0.5-1.0: "
+            "configs/rock_pile.yaml sets 0.75, configs/peg_array.yaml the bare shell's 1.0; docs/MODEL.md, "
+            "'Contacts per environment')"
+        ),
     )
     rolling_friction: float = Field(0.0, ge=0, le=1, description="rolling friction coefficient [m]")
     spinning_friction: float = Field(0.001, ge=0, le=1, description="spinning (torsional) friction coefficient [m]")

@@ -18,7 +18,12 @@ from harness.config.schema import ExperimentConfig
 from harness.core.atomic import read_json
 from harness.core.errors import HarnessError
 
-RECORD_VERSION = 3
+RECORD_VERSION = 4
+"""The version of the trial records this code writes; records of another version are not
+compared with these, and a run refuses a folder that holds them. 3: recipe format 4 (piles
+without BLAS) and the planar displacement in Python floats; 4: the contacts per environment
+(bare modules on the peg board, the skin at along ratio 0.75 in the pile: docs/MODEL.md,
+"Contacts per environment"), the model frozen in results/paper/PROPULSION.md."""
 HASH_EXCLUDE = {
     "name": True, "controllers": True, "reference_controller": True, "video": True,
     "trial": {"poses", "repeats", "wall_time_limit_s"},

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import shutil
 import json
 from html.parser import HTMLParser
 from pathlib import Path
@@ -187,6 +188,39 @@ def test_report_command_and_bad_folder(tmp_path: Path, capsys: pytest.CaptureFix
     with pytest.raises(HarnessError, match="not a results folder"):
         write_report(empty)
     assert main(["report", str(tmp_path / "missing")]) == 2
+
+
+def test_report_of_a_folder_with_only_its_tables(tmp_path: Path) -> None:
+    run = _make_run(tmp_path / "run")
+    shutil.rmtree(run / "trials" / "DS_p00_r00")  # one trial's folder kept, one gone
+    page = _assert_links_resolve(write_report(run, tmp_path / "cache"))
+    assert page.row_ids["trial-table"] == list(TRIALS)  # both rows, from trials.csv
+    assert "trials/NC_p00_r00.html" in page.links and "trials/DS_p00_r00.html" not in page.links
+    assert "1 of 2 trials have no folder under trials/" in " ".join(page.text)
+    assert not (run / "report" / "trials" / "DS_p00_r00.html").exists()
+
+
+def _committed_folders(root: Path) -> list[Path]:
+    """Every run or sweep folder committed under results/ (a sweep's points come with it)."""
+    folders = set()
+    for table in sorted(root.glob("results/**/trials.csv")) + sorted(root.glob("results/**/points.csv")):
+        folder = table.parent
+        if not any((parent / "points.csv").is_file() for parent in folder.parents):
+            folders.add(folder)
+    return sorted(folders)
+
+
+def test_report_of_every_committed_results_folder(repo_root: Path, tmp_path: Path) -> None:
+    """A copy of each committed folder, its trial folders and reports left out as a fresh clone
+    has them, gets a report whose links all resolve."""
+    folders = _committed_folders(repo_root)
+    assert len(folders) >= 20
+    ignore = shutil.ignore_patterns("trials", "report", "*.npz", "*.webm", "*.mp4")
+    for folder in folders:
+        copy = tmp_path / folder.relative_to(repo_root)
+        shutil.copytree(folder, copy, ignore=ignore)
+        assert main(["--cache-dir", str(tmp_path / "cache"), "report", str(copy)]) == 0, folder
+        _assert_links_resolve(copy / "report" / "index.html")
 
 
 def test_rock_footprint_is_the_projected_hull() -> None:

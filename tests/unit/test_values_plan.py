@@ -117,8 +117,16 @@ def test_every_result_affecting_leaf_changes_the_hash_and_no_other_does(world):
         (changed if config_hash(cfg, SPEC) != reference else unchanged).add(path)
     wrong = {p for p in changed if not _result_affecting(p)} | {p for p in unchanged if _result_affecting(p)}
     assert not wrong, f"hash reacts wrongly to {sorted(wrong, key=str)}"
-    # the world type can only change from the flat world (the others have fields flat lacks)
-    assert stuck == (set() if world == "flat" else {("world", "type")})
+    # the world type can only change from the flat world (the others have fields flat lacks); the
+    # peg layout and its lattice pitch only change together (checked below)
+    lattice = {("world", "layout"), ("world", "lattice_spacing_m")} if world == "peg_array" else set()
+    assert stuck == (set() if world == "flat" else {("world", "type")} | lattice)
+    if world == "peg_array":
+        hexagonal = [
+            config_hash(ExperimentConfig.model_validate({"world": {"type": world, "layout": "hexagonal", "lattice_spacing_m": d}}), SPEC)
+            for d in (0.3, 0.4)
+        ]
+        assert len({reference, *hexagonal}) == 3
     # the walk saw every section
     assert {p[0] for p in changed} == {"seed", "world", "snake", "controller", "trial"}
     assert {p[0] for p in unchanged} == {"name", "controllers", "reference_controller", "video", "trial"}
@@ -146,8 +154,8 @@ def test_hash_value_is_stable():
     # Pinned: a refactor that changes the hash of an unchanged config makes every finished trial
     # of every results folder run again. Change this literal only with RECORD_VERSION or a
     # result-affecting config change.
-    assert RECORD_VERSION == 3
-    assert config_hash(ExperimentConfig(), SPEC) == "476c5cf8e2ad506a"
+    assert RECORD_VERSION == 4
+    assert config_hash(ExperimentConfig(), SPEC) == "07d2c6685e12780c"
 
 
 def _write_trial(folder, record):
@@ -243,5 +251,5 @@ def test_same_experiment_check_sees_fields_of_one_side_only(tmp_path):
     # flat -> peg array: the type changed, and the peg fields exist on one side only
     _results_folder(tmp_path, ExperimentConfig())
     pegs = ExperimentConfig.model_validate({"world": {"type": "peg_array"}})
-    with pytest.raises(HarnessError, match=r"\(world.density_per_m2, world.diameter_m, world.friction, world.height_m and 4 more changed\)"):
+    with pytest.raises(HarnessError, match=r"\(world.density_per_m2, world.diameter_m, world.friction, world.height_m and 5 more changed\)"):
         check_same_experiment(pegs, tmp_path)

@@ -39,6 +39,7 @@ COMPANIONS = {
     ("TrialConfig", "control_rate_hz", "le"): {"physics_rate_hz": 2000.0},
     ("PegArrayWorld", "diameter_m", "le"): {"min_spacing_m": 1.5},  # spacing > diameter
     ("PegArrayWorld", "min_spacing_m", "gt"): {"diameter_m": TINY},
+    ("PegArrayWorld", "lattice_spacing_m", "gt"): {"layout": "hexagonal", "diameter_m": TINY},  # pitch > diameter
 }
 for _world in ("WorldBase", "FlatWorld", "PegArrayWorld", "RockPileWorld"):  # start inside the world
     COMPANIONS[(_world, "extent_m", "gt")] = {"start_region": {"center_m": [0.0, 0.0], "size_m": [0.0, 0.0]}}
@@ -46,6 +47,7 @@ for _world in ("WorldBase", "FlatWorld", "PegArrayWorld", "RockPileWorld"):  # s
 INSIDE = {
     ("TrialConfig", "control_rate_hz", "gt"): 240.0 / 2**20,  # must divide physics_rate_hz
     ("PegArrayWorld", "min_spacing_m", "gt"): 2 * TINY,  # must exceed diameter_m
+    ("PegArrayWorld", "lattice_spacing_m", "gt"): 2 * TINY,
 }
 LIST_ELEMENTS = {("PlaneConfig", "absition_thresholds_rad_s"): [-1.0, 1.0]}
 

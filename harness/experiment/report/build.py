@@ -202,12 +202,20 @@ def _trial_ids(run: _Run) -> list[str]:
     return ids + [t for t in on_disk if t not in set(ids)]
 
 
-def _trial_table(run: _Run) -> Table:
+def _present_trials(run: _Run) -> list[str]:
+    """Of `_trial_ids`, the trials whose folder is in the results folder (a committed folder
+    holds only its tables: its trials get no page)."""
+    return [t for t in _trial_ids(run) if (run.folder / "trials" / t).is_dir()]
+
+
+def _trial_table(run: _Run, present: set[str]) -> Table:
+    """The trials of trials.csv; a trial's id links to its page where its folder is present."""
     columns = [c for c in TRIAL_TABLE_COLUMNS if c in run.trial_columns]
     table = Table(columns)
     for row in run.trial_rows:
         trial_id = row.get("trial_id", "")
-        cells = [_cell(row.get(c), _href("trials", f"{trial_id}.html") if c == "trial_id" else None) for c in columns]
+        link = _href("trials", f"{trial_id}.html") if trial_id in present else None
+        cells = [_cell(row.get(c), link if c == "trial_id" else None) for c in columns]
         table.rows.append(cells)
         table.row_ids.append(trial_id)
     return table
@@ -333,7 +341,8 @@ def write_run_report(folder: Path, cache_dir: Path | None = None, sweep_name: st
     _write_static(report_dir)
     env = _environment()
     worlds = _Worlds(run.cfg, Path(cache_dir) if cache_dir is not None else default_cache_dir())
-    ids = _trial_ids(run)
+    ids = _present_trials(run)
+    absent = [t for t in _trial_ids(run) if t not in set(ids)]
     for i, trial_id in enumerate(ids):
         neighbours = (ids[i - 1] if i > 0 else None, ids[i + 1] if i + 1 < len(ids) else None)
         _trial_page(env, run, trial_id, neighbours, report_dir, worlds)
@@ -341,6 +350,9 @@ def write_run_report(folder: Path, cache_dir: Path | None = None, sweep_name: st
         {"trial_id": r["trial_id"], "href": _href("trials", f"{r['trial_id']}.html"), "reason": r.get("reason", "")}
         for r in run.trial_rows if r.get("status") != "ok"
     ]  # fmt: skip
+    for row in failed:
+        if row["trial_id"] not in set(ids):
+            row["href"] = None
     manifest = dict(run.manifest or {})
     if isinstance(manifest.get("argv"), list):
         manifest["argv"] = " ".join(str(a) for a in manifest["argv"])
@@ -350,7 +362,7 @@ def write_run_report(folder: Path, cache_dir: Path | None = None, sweep_name: st
         env, "run.html", index,
         root="", title=run.name, run_name=run.name, summary=_summary_table(run),
         fig5=_href("..", "fig5_velocity.png") if (folder / "fig5_velocity.png").is_file() else None,
-        trials=_trial_table(run), failed=failed, manifest=_flatten(manifest), config_text=run.config_text,
+        trials=_trial_table(run, set(ids)), failed=failed, absent=len(absent), manifest=_flatten(manifest), config_text=run.config_text,
         files=[(n, _href("..", n)) for n in files], counts=_counts(run.trial_rows),
         sweep=(sweep_name, _href("..", "..", "..", REPORT_DIR, INDEX)) if sweep_name is not None else None,
     )  # fmt: skip

@@ -7,6 +7,7 @@ seed: 2020
 controllers: [NC, NDC, PDC, DS]
 world:
   file: ../../../worlds/peg_array.yaml
+  density_per_m2: 16.0   # the world file's density when the study ran (now 12: PROPULSION.md)
 controller:
   lateral:
     nominal_amplitude_rad: 0.6283185307179586   # pi/5
