@@ -37,7 +37,7 @@ import traceback
 from pathlib import Path
 
 from harness.config.load import dump_resolved
-from harness.config.schema import ExperimentConfig
+from harness.config.schema import ExperimentConfig, VideoConfig
 from harness.core.atomic import atomic_write_json, atomic_write_npz, atomic_write_text, read_json
 from harness.core.errors import HarnessError
 from harness.core.seeds import trial_seeds, world_seed
@@ -50,6 +50,7 @@ from harness.experiment.plan import (
 from harness.experiment.plots import absition_plot
 from harness.experiment.prepare import prepare_world
 from harness.experiment.progress import ProgressLine
+from harness.experiment.render import check_renderer
 from harness.experiment.tables import write_tables
 from harness.experiment.video import VideoObserver
 from harness.robot.urdf import urdf_sha256
@@ -463,12 +464,23 @@ def make_executor_for(kind: str, workers: int, ray_address: str | None, jobs: in
     return make_executor(kind, workers, ray_address, RECYCLE_EVERY, jobs, TRIAL_PRELOAD) if jobs else None
 
 
+def _video_settings(jobs: list[tuple]) -> list[VideoConfig]:
+    """The distinct video settings of the jobs whose trial records video."""
+    seen: dict[str, VideoConfig] = {}
+    for job in jobs:
+        if job[1].video:
+            data = job[0]["video"]
+            seen.setdefault(repr(sorted(data.items())), VideoConfig.model_validate(data))
+    return list(seen.values())
+
+
 def run_jobs(jobs: list[tuple], executor, progress: Progress, out_dir: Path) -> dict | None:
     """Run the trial jobs on the executor (the caller closes it); a job whose worker died
     becomes a failed trial record. Returns the executor's description for the manifest."""
     if executor is None:
         progress.close()
         return None
+    check_renderer(_video_settings(jobs))
     try:
         if isinstance(executor, SerialExecutor):  # in this process: the trial's own progress shows
             for job in jobs:

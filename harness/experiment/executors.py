@@ -10,6 +10,11 @@ for it and goes on with the others:
 - the worker process died under the job (a segfault in PyBullet, the OOM killer, os._exit): a
   `JobFailed` saying so, and the worker is replaced.
 
+Log records at WARNING and above that a job emits in a worker process (local or Ray) travel back
+with its result (`logged`), and the executor shows each distinct one once per run in this
+process (`LogRelay`): a worker's own console is not the user's (Ray's is not shown at all), and
+a warning that every trial repeats is said once.
+
 Workers are recycled every `recycle_every` jobs (a fresh process), against memory PyBullet keeps
 for every mesh shape made from vertices. Executors change where a job runs, never its result:
 every trial owns its seeds and its physics client.
@@ -72,6 +77,59 @@ def guarded(fn: Callable, job: Any) -> Any:
         return JobFailed(job, f"exception: {exc.__class__.__name__}: {exc}", traceback.format_exc())
 
 
+@dataclass(frozen=True)
+class Logged:
+    """A worker's result, with the log records (logger name, level, message) at WARNING and above
+    that its job emitted."""
+
+    value: Any
+    records: tuple[tuple[str, int, str], ...]
+
+
+class _Capture(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.records: list[tuple[str, int, str]] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            self.records.append((record.name, record.levelno, record.getMessage()))
+        except Exception:  # noqa: BLE001 - a malformed log call must not fail the job
+            self.records.append((record.name, record.levelno, str(record.msg)))
+
+
+def logged(fn: Callable, job: Any) -> Logged:
+    """guarded(fn, job) in a worker process, its warnings captured instead of printed to the
+    worker's console; the parent's `LogRelay` shows them."""
+    handler = _Capture()
+    root = logging.getLogger()
+    root.addHandler(handler)
+    try:
+        value = guarded(fn, job)
+    finally:
+        root.removeHandler(handler)
+    return Logged(value, tuple(handler.records))
+
+
+class LogRelay:
+    """Shows the records that come back from workers in this process, each distinct (logger,
+    level, message) once."""
+
+    def __init__(self) -> None:
+        self._seen: set[tuple[str, int, str]] = set()
+
+    def unwrap(self, result: Any) -> Any:
+        """The job's result; its records shown first, those not shown before."""
+        if not isinstance(result, Logged):
+            return result
+        for record in result.records:
+            if record not in self._seen:
+                self._seen.add(record)
+                name, level, message = record
+                logging.getLogger(name).log(level, "%s", message)
+        return result.value
+
+
 class Executor(Protocol):
     def imap_unordered(self, fn: Callable, jobs: Iterable) -> Iterator[Any]:
         """One result (or JobFailed) per job, as the jobs finish."""
@@ -121,7 +179,7 @@ def _worker_main(conn, fn: Callable, limit: int, environ: dict[str, str]) -> Non
         if message is None:
             return
         index, job = message
-        conn.send((index, guarded(fn, job)))
+        conn.send((index, logged(fn, job)))
 
 
 _NOTHING = object()
@@ -193,6 +251,7 @@ class LocalExecutor:
         self.workers, self.recycle_every = workers, recycle_every
         self._ctx, self.start_method = worker_context(preload)
         self._slots: list[_Slot] = []
+        self._relay = LogRelay()
 
     def describe(self) -> dict:
         return {"kind": "local", "workers": self.workers, "recycle_every": self.recycle_every, "start_method": self.start_method}
@@ -228,7 +287,7 @@ class LocalExecutor:
                 for slot in busy:
                     result = self._take(slot, jobs)
                     if result is not _NOTHING:
-                        yield result
+                        yield self._relay.unwrap(result)
         finally:
             self.close()
 
@@ -294,7 +353,8 @@ class RayExecutor:
                 ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, _temp_dir=self._temp_dir, **options)
             self._started = True
         self.workers = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
-        self._task = ray.remote(num_cpus=1, max_calls=recycle_every, max_retries=0)(guarded)
+        self._task = ray.remote(num_cpus=1, max_calls=recycle_every, max_retries=0)(logged)
+        self._relay = LogRelay()
 
     def describe(self) -> dict:
         return {"kind": "ray", "workers": self.workers, "recycle_every": self.recycle_every, "address": self.address}
@@ -312,10 +372,12 @@ class RayExecutor:
                 for ref in done:
                     job = running.pop(ref)
                     try:
-                        yield ray.get(ref)
+                        result = ray.get(ref)
                     except ray.exceptions.RayError as exc:  # the worker died, or Ray lost the task
                         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
                         yield JobFailed(job, f"worker process died ({exc.__class__.__name__}: {reason})")
+                    else:
+                        yield self._relay.unwrap(result)
         finally:
             for ref in running:
                 ray.cancel(ref, force=True)

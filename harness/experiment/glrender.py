@@ -596,6 +596,21 @@ def _set_llvmpipe_threads(threads: Optional[int]) -> None:
         os.environ["LP_NUM_THREADS"] = str(len(os.sched_getaffinity(0)))
 
 
+def egl_problem() -> str | None:
+    """Why no headless EGL OpenGL 3.3 context can be made here (None when one can): the check a
+    video run makes once before its trials (about 0.2 s with Mesa's llvmpipe)."""
+    try:
+        import moderngl
+    except ImportError as exc:
+        return f"moderngl cannot be imported ({exc})"
+    try:
+        ctx = moderngl.create_context(standalone=True, backend="egl", require=GL_REQUIRED_VERSION)
+    except Exception as exc:  # noqa: BLE001 - glcontext raises plain Exceptions for EGL failures
+        return str(exc) or exc.__class__.__name__
+    ctx.release()
+    return None
+
+
 class GLRenderer:
     """Off-screen renderer of width x height [px] frames on its own headless EGL context.
 

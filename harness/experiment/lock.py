@@ -13,8 +13,17 @@ an exception too. A run that finds the lock:
 A process counts as the holder when its pid is alive and started when the lock says
 (`pid_started`, from psutil), so a reused pid is not mistaken for the holder. Checking and
 creating happen under `flock` of the folder, so two runs starting together cannot both take a
-stale lock. `folder_exclusive` is that same flock, also held while tables are written, so that
+stale lock. `folder_exclusive` is that same lock, also held while tables are written, so that
 the last shard to finish writes tables that hold every trial.
+
+The folder lock is a POSIX record lock (`fcntl.lockf`) on `DIR/.lock.guard`, a file opened
+read-write, because that is the lock NFS carries between hosts: Linux's NFS client passes POSIX
+locks to the server (NLM for NFSv3, the protocol's own locks for v4), while `flock` on NFS is
+emulated with a POSIX lock over the whole file, and an exclusive POSIX lock needs a descriptor
+open for writing (an `O_RDONLY` directory descriptor, as an earlier version used, fails there
+with EBADF). POSIX locks belong to the process, not the descriptor: the harness never nests
+`folder_exclusive` within one process (a second open and close of the guard would drop the
+first's lock).
 """
 
 from __future__ import annotations
@@ -48,15 +57,20 @@ def lock_path(folder: Path, shard: Shard | None) -> Path:
     return Path(folder) / (".lock" if shard is None else f".lock.{shard.label}")
 
 
+GUARD_NAME = ".lock.guard"
+"""The file of the folder's POSIX lock (never removed: removing it while another process waits
+on it would hand the two of them different files)."""
+
+
 @contextlib.contextmanager
 def folder_exclusive(folder: Path) -> Iterator[None]:
-    """An exclusive flock on the folder itself (blocking), for short critical sections."""
-    fd = os.open(folder, os.O_RDONLY)
+    """An exclusive POSIX lock of the folder's guard file (blocking), for short critical sections."""
+    fd = os.open(Path(folder) / GUARD_NAME, os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
+        fcntl.lockf(fd, fcntl.LOCK_EX)
         yield
     finally:
-        os.close(fd)  # closing the descriptor releases the flock
+        os.close(fd)  # closing the descriptor releases the lock
 
 
 def _process_started(pid: int) -> float | None:

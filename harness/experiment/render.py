@@ -26,7 +26,7 @@ import numpy as np
 from harness.config.schema import CameraConfig, VideoConfig
 from harness.core.bullet import RENDERER_TINY, pybullet, renderer_flag
 from harness.core.names import MODE_NC, MODE_NDC, MODE_PDC
-from harness.experiment.glrender import GLRenderer, RendererUnavailable
+from harness.experiment.glrender import GLRenderer, RendererUnavailable, egl_problem
 from harness.worlds.kind import kind_of
 
 log = logging.getLogger(__name__)
@@ -183,6 +183,29 @@ class GLFrames:
 
     def close(self) -> None:
         self._gl.close()
+
+
+EGL_PACKAGES = "libegl1 libgl1-mesa-dri"
+"""The Debian packages that bring a headless EGL context (libglvnd's EGL and Mesa's drivers,
+llvmpipe among them)."""
+FALLBACK_COST = "about 10x the time a frame (204 against 22 ms a 320 x 240 frame of the 3150-rock pile)"
+
+
+def check_renderer(videos: Sequence[VideoConfig]) -> str | None:
+    """Before a run whose trials record video with these settings: when one of them would use
+    the OpenGL renderer and no EGL context can be made here, warn once (the trials fall back to
+    PyBullet's TinyRenderer, in worker processes where their own log lines are not seen) and
+    return the reason; None when no check is needed or EGL works."""
+    if not any(v.enabled and v.renderer in (RENDERER_AUTO, RENDERER_GL) for v in videos):
+        return None
+    problem = egl_problem()
+    if problem is not None:
+        log.warning(
+            "video: no headless EGL context can be made (%s); frames fall back to PyBullet's TinyRenderer, %s. "
+            "On Debian or Ubuntu the packages %s bring EGL with Mesa's software renderer",
+            problem, FALLBACK_COST, EGL_PACKAGES,
+        )  # fmt: skip
+    return problem
 
 
 def frame_source(scene: Any, cfg: VideoConfig, ground_half_size_m: float, threads: int | None = None) -> FrameSource:

@@ -4,6 +4,7 @@ module, so it imports little.)"""
 
 from __future__ import annotations
 
+import logging
 import multiprocessing as mp
 import os
 import subprocess
@@ -33,6 +34,27 @@ def worker_pid(x: int) -> tuple[int, int]:
 
 def worker_env(name: str) -> str | None:
     return os.environ.get(name)
+
+
+def warns(x: int) -> int:
+    """A job that logs the same warning every time, one of its own, and an info line."""
+    log = logging.getLogger("harness.test_worker")
+    log.warning("the renderer fell back")
+    log.warning("job %d saw something", x)
+    log.info("job %d is fine", x)
+    return x
+
+
+@pytest.mark.parametrize(("preload", "method"), START_METHODS)
+def test_worker_warnings_reach_this_process_once_each(preload, method, caplog, capfd):
+    caplog.set_level(logging.INFO, logger="harness.test_worker")
+    results = list(LocalExecutor(workers=2, recycle_every=2, preload=preload).imap_unordered(warns, range(5)))
+    assert sorted(results) == list(range(5))
+    messages = [r.getMessage() for r in caplog.records if r.name == "harness.test_worker"]
+    assert messages.count("the renderer fell back") == 1
+    assert sorted(m for m in messages if m.startswith("job")) == [f"job {x} saw something" for x in range(5)]
+    assert all(r.levelno == logging.WARNING for r in caplog.records if r.name == "harness.test_worker")
+    assert "fell back" not in capfd.readouterr().err  # not printed by the workers themselves
 
 
 def test_serial_executor_reports_an_exception_and_goes_on():

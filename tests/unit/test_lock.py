@@ -14,7 +14,7 @@ import psutil
 import pytest
 
 from harness.core.errors import HarnessError
-from harness.experiment.lock import FolderLock, lock_path
+from harness.experiment.lock import GUARD_NAME, FolderLock, folder_exclusive, lock_path
 from harness.experiment.plan import Shard
 
 
@@ -88,3 +88,42 @@ def test_release_keeps_a_lock_that_is_no_longer_ours(tmp_path):
     _write_lock(lock.path, pid=4242, host="elsewhere.example")
     lock.release()
     assert lock.path.exists()
+
+
+GUARD_PROBE = """
+import errno, fcntl, os, sys
+fd = os.open(sys.argv[1], os.O_RDWR)
+try:
+    fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+except OSError as exc:
+    print("held" if exc.errno in (errno.EACCES, errno.EAGAIN) else f"error {exc.errno}")
+else:
+    print("free")
+"""
+
+
+def test_the_folder_lock_is_a_posix_lock_on_a_read_write_descriptor(tmp_path):
+    """The path NFS uses: a POSIX record lock (fcntl), which needs a descriptor open for writing,
+    seen by another process while held and gone when released."""
+    guard = tmp_path / GUARD_NAME
+
+    def probe() -> str:
+        return subprocess.run([sys.executable, "-c", GUARD_PROBE, str(guard)], capture_output=True, text=True, check=True).stdout.strip()
+
+    with folder_exclusive(tmp_path):
+        assert guard.is_file()
+        assert probe() == "held"
+        flags = [int(line.split()[1], 8) for line in open(f"/proc/self/fdinfo/{_guard_fd(guard)}") if line.startswith("flags:")]
+        assert flags and flags[0] & os.O_ACCMODE == os.O_RDWR
+    assert probe() == "free"
+
+
+def _guard_fd(guard) -> int:
+    """The descriptor of this process open on `guard`."""
+    for name in os.listdir("/proc/self/fd"):
+        try:
+            if os.readlink(f"/proc/self/fd/{name}") == str(guard):
+                return int(name)
+        except OSError:
+            continue
+    raise AssertionError(f"{guard} is not open")
