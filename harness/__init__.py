@@ -12,7 +12,20 @@ The package is layered; each layer imports only from the layers below it (a test
    calibration);
 4. experiment: `harness.experiment` (planning and running batches and sweeps, executors,
    folder locks, records, tables, statistics, plots, video);
-5. commands: `harness.commands` (the `harness` command line, preview, re-rendering).
+5. commands and the Python API: `harness.commands` (the `harness` command line, preview,
+   re-rendering) and `harness.api` (`harness.run`, `harness.run_trial`, `harness.load`, re-exported
+   here and imported on first use, so that importing `harness` stays light).
 
 docs/ARCHITECTURE.md says where each kind of change goes; docs/MODEL.md documents the model.
 """
+
+__all__ = ["Results", "SweepResults", "TrialResult", "load", "run", "run_trial"]
+
+
+def __getattr__(name: str):
+    """`harness.load`, `harness.run`, ...: the API (docs/API.md), imported on first use."""
+    if name in __all__:
+        from harness import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'harness' has no attribute {name!r}")

@@ -89,6 +89,17 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("results", type=Path, help="a results folder (harness run) or a sweep folder")
     rep.add_argument("--open", action="store_true", help="open the report in a web browser")
 
+    cmp_ = sub.add_parser(
+        "compare", help="set controllers and runs side by side across results folders",
+        description="Every controller against the reference within each run, and each controller across runs against the "
+        "first (paired where the trial seeds match, else unpaired), with 95 %% intervals; prints the tables and writes "
+        "comparison.md, forest.png and index.html to --out.",
+    )  # fmt: skip
+    cmp_.add_argument("results", type=Path, nargs="+", help="run folders or sweep folders (a sweep's points are runs)")
+    cmp_.add_argument("--by", metavar="KEY", help="order and label the runs by this config key (e.g. world.seed); the first is the baseline")
+    cmp_.add_argument("--reference", default="NC", help="the reference controller within each run (default NC)")
+    cmp_.add_argument("--out", type=Path, default=Path("results") / "compare", help="where to write the page and the plot (default results/compare)")
+
     cal = sub.add_parser("calibrate", help="measure (and cache) the absition friction offsets", description="Run NC on flat ground and print the friction offsets per plane.")
     cal.add_argument("config", type=Path, help="experiment YAML")
     cal.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a field")
@@ -288,6 +299,19 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from harness.experiment.compare import compare_runs, markdown, order_by, read_runs, write_comparison
+
+    runs = read_runs(args.results)
+    if args.by:
+        runs = order_by(runs, args.by)
+    comparison = compare_runs(runs, args.reference)
+    written = write_comparison(comparison, args.out)
+    print(markdown(comparison), end="")
+    print(f"comparison: {written['page']} (plot {written['plot']})")
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from harness.experiment.reproduce import report_text, reproduce  # heavy: PyBullet, the world builders
 
@@ -316,6 +340,7 @@ COMMANDS = {
     "render": cmd_render,
     "table": cmd_table,
     "report": cmd_report,
+    "compare": cmd_compare,
     "calibrate": cmd_calibrate,
     "reproduce": cmd_reproduce,
 }

@@ -41,7 +41,7 @@ from harness.config.schema import ExperimentConfig, VideoConfig
 from harness.core.atomic import atomic_write_json, atomic_write_npz, atomic_write_text, read_json
 from harness.core.errors import HarnessError
 from harness.core.seeds import trial_seeds, world_seed
-from harness.experiment.executors import TRIAL_PRELOAD, JobFailed, SerialExecutor, make_executor, start_workers_early
+from harness.experiment.executors import TRIAL_PRELOAD, JobFailed, SerialExecutor, current_node, make_executor, start_workers_early
 from harness.experiment.lock import FolderLock, folder_exclusive
 from harness.experiment.plan import (
     RECORD_VERSION, Shard, TrialSpec, check_record_versions, check_recipe, check_same_experiment, config_hash, is_finished,
@@ -103,6 +103,7 @@ def execute_trial(
         "friction_offset_source": offsets.get("source"),
         "started": started,
         "host": platform.node(),
+        "node": current_node(),
         "pid": os.getpid(),
     }
     trial_dir.mkdir(parents=True, exist_ok=True)

@@ -111,6 +111,24 @@ def logged(fn: Callable, job: Any) -> Logged:
     return Logged(value, tuple(handler.records))
 
 
+_RAY_NODE: str | None = None
+
+
+def current_node() -> str | None:
+    """The id of the Ray node running this process's job (None outside Ray): trial records carry
+    it, so a cluster run says where each trial ran."""
+    return _RAY_NODE
+
+
+def ray_job(fn: Callable, job: Any) -> Logged:
+    """A Ray task: `logged(fn, job)`, with `current_node()` set to this worker's node."""
+    global _RAY_NODE
+    import ray
+
+    _RAY_NODE = ray.get_runtime_context().get_node_id()
+    return logged(fn, job)
+
+
 class LogRelay:
     """Shows the records that come back from workers in this process, each distinct (logger,
     level, message) once."""
@@ -347,13 +365,16 @@ class RayExecutor:
         if not ray.is_initialized():
             options = {"log_to_driver": False, "logging_level": logging.WARNING}
             if address:
-                ray.init(address=address, **options)
+                try:
+                    ray.init(address=address, **options)
+                except ConnectionError as exc:
+                    raise HarnessError(f"--ray-address {address}: no Ray cluster answers there ({exc})") from None
             else:
                 self._temp_dir = tempfile.mkdtemp(prefix="harness-ray-")
                 ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, _temp_dir=self._temp_dir, **options)
             self._started = True
         self.workers = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
-        self._task = ray.remote(num_cpus=1, max_calls=recycle_every, max_retries=0)(logged)
+        self._task = ray.remote(num_cpus=1, max_calls=recycle_every, max_retries=0)(ray_job)
         self._relay = LogRelay()
 
     def describe(self) -> dict:

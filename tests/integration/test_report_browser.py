@@ -7,6 +7,7 @@ Without /usr/bin/chromium the test skips, except when CI=true: then it fails."""
 from __future__ import annotations
 
 import functools
+import shutil
 import http.server
 import os
 import threading
@@ -138,3 +139,27 @@ def test_report_in_chromium(report, server, tmp_path, record_property):
     record_property("screenshot", str(shot))
     record_property("trial_screenshot", str(trial_shot))
     print(f"screenshots: {shot} {trial_shot}")
+
+
+def test_report_of_a_committed_folder_in_chromium(tmp_path, cache_dir, repo_root):
+    """A committed folder keeps only its tables: its report loads, every image loads, every row of
+    trials.csv is listed, and the page says that the trials' folders are not there."""
+    sync_playwright = _browser_or_skip()
+    folder = tmp_path / "rock_pile"
+    shutil.copytree(repo_root / "results" / "paper" / "rock_pile", folder, ignore=shutil.ignore_patterns("trials", "report"))
+    assert main(["--cache-dir", str(cache_dir), "report", str(folder)]) == 0
+    expected = sorted(line.split(",")[0] for line in (folder / "trials.csv").read_text().splitlines()[1:] if line)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1200, "height": 900})
+            problems = _problems(page)
+            page.goto((folder / "report" / "index.html").resolve().as_uri(), wait_until="load")
+            assert _images_loaded(page) == []
+            rows = page.eval_on_selector_all("#trial-table tbody tr", "rs => rs.map(r => r.dataset.id)")
+            assert sorted(rows) == expected
+            assert page.locator("#trial-table a").count() == 0  # no links to trial pages that are not there
+            assert "have no folder under trials/" in page.locator("p.absent").inner_text()
+            assert problems == []
+        finally:
+            browser.close()

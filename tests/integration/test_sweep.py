@@ -1,5 +1,5 @@
-"""A 2 x 2 sweep on flat ground end to end (2 s trials): local and Ray executors give the same
-numbers and time series, a killed shard resumes without redoing a trial, a second run of a
+"""A 2 x 2 sweep on flat ground end to end (2 s trials): local workers and a two-node Ray cluster
+(`--ray-address`, both nodes on this machine) give the same numbers and time series, a killed shard resumes without redoing a trial, a second run of a
 shard that is running is refused, and two shards into one folder equal the unsharded sweep.
 
 The runs are shared between the tests (module fixtures): one local sweep, one Ray sweep, and
@@ -27,7 +27,6 @@ import pytest
 from harness.commands.cli import main
 from harness.experiment.batch import RECYCLE_EVERY
 from harness.experiment.executors import JobFailed
-from harness.experiment.sweep import run_sweep
 from harness.experiment.sweep_spec import load_sweep
 
 pytestmark = pytest.mark.sim
@@ -70,23 +69,56 @@ def local_run(sweep_path, cache_dir, tmp_path_factory) -> Path:
     return out
 
 
+LOOPBACK = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+"""Ray's switch for machines without cluster support: every Ray process (driver, nodes, workers)
+then takes 127.0.0.1 as its node address (`ray._private.services.get_node_ip_address`). Without
+it Ray uses the machine's interface address, and giving the nodes `node_ip_address` alone still
+left the driver looking for the head there."""
+
+
 @pytest.fixture(scope="module")
-def ray_executor():
+def ray_cluster():
+    """A two-node Ray cluster on this machine, one CPU per node, all traffic on loopback."""
     pytest.importorskip("ray")
+    from ray._private import ray_constants
+    from ray.cluster_utils import Cluster
+
+    saved = {k: os.environ.get(k) for k in LOOPBACK}
+    os.environ.update(LOOPBACK)  # for the node and worker processes
+    saved_constant = ray_constants.ENABLE_RAY_CLUSTER
+    ray_constants.ENABLE_RAY_CLUSTER = False  # this process read the variable when it imported Ray
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False, "node_ip_address": "127.0.0.1"})
+    try:
+        cluster.add_node(num_cpus=1, node_ip_address="127.0.0.1")
+        cluster.wait_for_nodes()
+        assert cluster.address.startswith("127.0.0.1:")
+        yield cluster
+    finally:
+        cluster.shutdown()
+        ray_constants.ENABLE_RAY_CLUSTER = saved_constant
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+@pytest.fixture(scope="module")
+def ray_run(sweep_path, cache_dir, ray_cluster, tmp_path_factory) -> Path:
+    """The sweep through the command line on the two-node cluster (`--ray-address`)."""
+    out = tmp_path_factory.mktemp("ray") / "tiny"
+    assert main(sweep_argv(cache_dir, sweep_path, out, "--executor", "ray", "--ray-address", ray_cluster.address)) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def ray_executor(ray_cluster, ray_run):
+    """An executor on the same cluster (after the sweep, which connects and disconnects itself)."""
     from harness.experiment.executors import RayExecutor
 
-    executor = RayExecutor(workers=2, address=None, recycle_every=RECYCLE_EVERY)
+    executor = RayExecutor(workers=None, address=ray_cluster.address, recycle_every=RECYCLE_EVERY)
     yield executor
     executor.close()
-
-
-@pytest.fixture(scope="module")
-def ray_run(sweep_path, cache_dir, ray_executor, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("ray") / "tiny"
-    code = run_sweep(load_sweep(sweep_path), out, workers=2, video=False, cache_dir=cache_dir, plots=False,
-                     executor="ray", executor_instance=ray_executor)  # fmt: skip
-    assert code == 0
-    return out
 
 
 def _trial_files(out: Path) -> dict[str, int]:
@@ -192,6 +224,9 @@ def test_ray_gives_the_local_numbers_and_time_series(local_run, ray_run):
     records = [json.loads(p.read_text()) for p in ray_run.glob("points/*/trials/*/trial.json")]
     per_worker = Counter(r["pid"] for r in records)
     assert max(per_worker.values()) <= RECYCLE_EVERY, "Ray workers are recycled"
+    per_node = Counter(r["node"] for r in records)
+    assert len(per_node) == 2 and None not in per_node, f"both nodes ran trials: {per_node}"
+    assert {json.loads(p.read_text())["node"] for p in local_run.glob("points/*/trials/*/trial.json")} == {None}
 
 
 def test_the_ray_executor_isolates_a_raising_job_and_a_dead_worker(ray_executor):

@@ -20,7 +20,7 @@ LAYERS = [
     ("model", ("harness.robot", "harness.control", "harness.worlds")),
     ("simulation", ("harness.sim",)),
     ("experiment", ("harness.experiment",)),
-    ("commands", ("harness.commands", "harness.__main__")),
+    ("commands", ("harness.commands", "harness.__main__", "harness.api")),
 ]
 NEVER = [
     ("harness.control", "harness.core.bullet", "the control law is pure numpy"),
@@ -29,6 +29,8 @@ NEVER = [
     ("harness.robot", "harness.worlds", "the robot knows no world"),
     ("harness.worlds", "harness.robot", "worlds know no robot"),
 ]
+REEXPORTS = {("harness", "harness.api"): "the package re-exports the Python API, imported on first use"}
+"""(package, module above it) pairs where the package's __init__ hands out the module's names."""
 FUNCTION_LEVEL_ALLOWED = {
     "harness.commands.cli": "heavy modules (PyBullet, OpenCV, matplotlib) stay out of `harness validate`",
     "harness.worlds.kind": "world kinds are discovered by importing every module of harness.worlds.kinds",
@@ -81,6 +83,8 @@ FILES = sorted(PACKAGE.rglob("*.py"))
 def test_imports_point_down(path: Path) -> None:
     me = module_name(path)
     for target, _, line in harness_imports(path):
+        if (me, target) in REEXPORTS:
+            continue
         assert layer_of(target) <= layer_of(me), (
             f"{path.name}:{line}: {me} ({LAYERS[layer_of(me)][0]}) imports {target} ({LAYERS[layer_of(target)][0]}), a higher layer"
         )
@@ -92,7 +96,7 @@ def test_imports_point_down(path: Path) -> None:
 @pytest.mark.parametrize("path", FILES, ids=lambda p: str(p.relative_to(PACKAGE.parent)))
 def test_imports_inside_functions_only_where_declared(path: Path) -> None:
     me = module_name(path)
-    inner = [(t, line) for t, top, line in harness_imports(path) if not top]
+    inner = [(t, line) for t, top, line in harness_imports(path) if not top and (me, t) not in REEXPORTS]
     if me in FUNCTION_LEVEL_ALLOWED:
         return
     assert not inner, f"{me} imports {inner} inside functions; only {sorted(FUNCTION_LEVEL_ALLOWED)} may (with a reason)"
