@@ -14,7 +14,8 @@ The package is layered; each layer imports only from the layers below it (a test
    folder locks, records, tables, statistics, plots, video);
 5. commands and the Python API: `harness.commands` (the `harness` command line, preview,
    re-rendering) and `harness.api` (`harness.run`, `harness.run_trial`, `harness.load`, re-exported
-   here and imported on first use, so that importing `harness` stays light).
+   here and imported on first use, so that importing `harness` stays light), and `harness.gym`
+   (a Gymnasium environment, the optional extra `gym`).
 
 docs/ARCHITECTURE.md says where each kind of change goes; docs/MODEL.md documents the model.
 """

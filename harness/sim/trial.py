@@ -128,7 +128,7 @@ def run_trial(
         start = start_pose(cfg, seeds)
         pose = lay_snake(cfg, scene.client, scene.snake, start.jittered, q0, start.pose_rng)
         sensor = TorqueSensor.create(cfg.snake.sensor, scene.snake.n_joints, dt, start.repeat_rng)
-        sent = _settle_robot(cfg, scene, q0, dt)
+        sent = settle_robot(cfg, scene, q0, dt)
         if observer is not None:
             observer.start(scene, controller)
         status, reason, ts = _control_loop(cfg, scene, params, sensor, sent, duration, dt, wall0, observer, progress)
@@ -145,7 +145,7 @@ def run_trial(
         scene.client.disconnect()
 
 
-def _settle_robot(cfg: ExperimentConfig, scene: Scene, q0: np.ndarray, dt: float) -> list[float]:
+def settle_robot(cfg: ExperimentConfig, scene: Scene, q0: np.ndarray, dt: float) -> list[float]:
     """Hold the straight shape for trial.settle_s so the robot comes to rest; the last set-points."""
     sent = q0.tolist()
     for _ in range(int(round(cfg.trial.settle_s / dt))):

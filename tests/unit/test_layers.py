@@ -20,7 +20,7 @@ LAYERS = [
     ("model", ("harness.robot", "harness.control", "harness.worlds")),
     ("simulation", ("harness.sim",)),
     ("experiment", ("harness.experiment",)),
-    ("commands", ("harness.commands", "harness.__main__", "harness.api")),
+    ("commands", ("harness.commands", "harness.__main__", "harness.api", "harness.gym")),
 ]
 NEVER = [
     ("harness.control", "harness.core.bullet", "the control law is pure numpy"),
