@@ -109,7 +109,7 @@ def test_report_in_chromium(report, server, tmp_path, record_property):
                 rows = page.eval_on_selector_all("#trial-table tbody tr", "rs => rs.map(r => r.dataset.id)")
                 assert sorted(rows) == trial_ids, base
                 # Sorting: the trial_id header sorts ascending, a second click descending.
-                header = page.locator("#trial-table thead th", has_text="trial_id")
+                header = page.locator('#trial-table thead th[data-key="trial_id"]')
                 header.click()
                 assert page.eval_on_selector_all("#trial-table tbody tr", "rs => rs.map(r => r.dataset.id)") == trial_ids
                 header.click()

@@ -136,6 +136,9 @@ def test_run_report_pages_tables_and_links(tmp_path: Path) -> None:
     page = _assert_links_resolve(index)
     assert page.row_ids["trial-table"] == list(TRIALS)
     assert {"diff_vs_NC", "ci_low_vs_NC", "ci_high_vs_NC"} <= set(page.headers["summary-table"])
+    assert {"trial", "velocity [BL/min]", "displacement [m]"} <= set(page.headers["trial-table"])  # units, not keys
+    assert 'data-key="velocity_bl_per_min"' in index.read_text()
+    assert "compare/index.html" in page.links and (run / "report" / "compare" / "forest.png").is_file()
     text = " ".join(page.text)
     assert "link launched <fast>" in text  # the failed trial's reason, escaped in the HTML
     assert "link launched &lt;fast&gt;" in index.read_text()

@@ -37,6 +37,7 @@ from harness.config.schema import ExperimentConfig
 from harness.core.atomic import atomic_write_text, read_json
 from harness.core.errors import HarnessError
 from harness.core.paths import default_cache_dir
+from harness.experiment.compare import compare_runs, read_runs, write_comparison
 from harness.experiment.plots import absition_plot
 from harness.experiment.report.figures import mode_timeline_plot, path_plot
 from harness.sim.timeseries import TrialSeries, load_timeseries
@@ -107,6 +108,40 @@ class Table:
     columns: list[str]
     rows: list[list[Cell]] = field(default_factory=list)
     row_ids: list[str] = field(default_factory=list)
+
+    @property
+    def labels(self) -> list[str]:
+        """The columns' headers as a reader sees them (`column_label`); the keys stay in `columns`."""
+        return [column_label(c) for c in self.columns]
+
+
+BL = "[BL/min]"
+COLUMN_LABELS = {
+    "trial_id": "trial", "pose": "pose", "repeat": "repeat", "status": "status",
+    "velocity_bl_per_min": f"velocity {BL}", "displacement_m": "displacement [m]", "path_length_m": "path length [m]",
+    "lateral_frac_nc": "lateral time in NC [-]", "lateral_frac_pdc": "lateral time in PDC [-]",
+    "lateral_frac_ndc": "lateral time in NDC [-]", "lateral_switches": "lateral switches [-]",
+    "dorsal_frac_nc": "dorsal time in NC [-]", "dorsal_frac_pdc": "dorsal time in PDC [-]",
+    "dorsal_frac_ndc": "dorsal time in NDC [-]", "dorsal_switches": "dorsal switches [-]",
+    "wall_s": "wall time [s]", "real_time_factor": "real-time factor [-]", "video_status": "video", "reason": "reason",
+    "mean": f"mean {BL}", "std": f"std {BL}", "pose_spread": f"pose spread {BL}", "worst_pose": f"worst pose {BL}",
+    "best_pose": f"best pose {BL}", "n_ok": "trials ok", "n_failed": "failed",
+    "thrust_obstacle_frac_mean": "obstacle thrust share [-]", "joint_stop_frac_mean": "time at a joint stop [-]",
+    "reference": "reference", "paired_n": "pairs", "diff_mean": f"difference to the reference {BL}",
+    "diff_ci_low": f"95 % interval, low {BL}", "diff_ci_high": f"95 % interval, high {BL}", "wins": "wins",
+    "spread_diff": f"pose spread difference {BL}", "spread_diff_ci_low": f"its 95 % interval, low {BL}",
+    "spread_diff_ci_high": f"its 95 % interval, high {BL}",
+}  # fmt: skip
+"""Human headers with units for the report's tables (the CSV files keep their keys)."""
+
+
+def column_label(key: str) -> str:
+    """A column's header: `COLUMN_LABELS`, `pose N [BL/min]` for a summary's pose columns, else the key."""
+    if key in COLUMN_LABELS:
+        return COLUMN_LABELS[key]
+    if key.startswith("pose_") and key[5:].isdigit():
+        return f"pose {key[5:]} {BL}"
+    return key
 
 
 def _cell(value: Any, href: str | None = None) -> Cell:
@@ -357,16 +392,31 @@ def write_run_report(folder: Path, cache_dir: Path | None = None, sweep_name: st
     if isinstance(manifest.get("argv"), list):
         manifest["argv"] = " ".join(str(a) for a in manifest["argv"])
     files = [n for n in ("trials.csv", "summary.csv", "summary.md", "manifest.json", "config.resolved.yaml") if (folder / n).is_file()]
+    comparison = _comparison_page(folder, report_dir)
     index = report_dir / INDEX
     _render(
         env, "run.html", index,
         root="", title=run.name, run_name=run.name, summary=_summary_table(run),
-        fig5=_href("..", "fig5_velocity.png") if (folder / "fig5_velocity.png").is_file() else None,
+        fig5=_href("..", "fig5_velocity.png") if (folder / "fig5_velocity.png").is_file() else None, comparison=comparison,
         trials=_trial_table(run, set(ids)), failed=failed, absent=len(absent), manifest=_flatten(manifest), config_text=run.config_text,
         files=[(n, _href("..", n)) for n in files], counts=_counts(run.trial_rows),
         sweep=(sweep_name, _href("..", "..", "..", REPORT_DIR, INDEX)) if sweep_name is not None else None,
     )  # fmt: skip
     return index
+
+
+def _comparison_page(folder: Path, report_dir: Path) -> str | None:
+    """`harness compare` of the run alone (every controller against NC, with the forest plot)
+    in report/compare/; its href from the index, or None when the run has no NC trials or one
+    controller only."""
+    try:
+        comparison = compare_runs(read_runs([folder]))
+    except HarnessError:
+        return None
+    if not comparison.within:
+        return None
+    write_comparison(comparison, report_dir / "compare")
+    return _href("compare", INDEX)
 
 
 def _counts(rows: Iterable[dict]) -> dict:
