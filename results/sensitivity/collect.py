@@ -26,7 +26,6 @@ commit and record version of every folder.
 
 from __future__ import annotations
 
-import csv
 import functools
 import json
 import math
@@ -35,6 +34,14 @@ import subprocess
 import sys
 from collections import defaultdict
 from pathlib import Path
+
+import pandas as pd
+import yaml
+
+import harness
+from harness.config.load import load_experiment
+from harness.experiment.plan import RECORD_VERSION
+from harness.experiment.stats import compare_pair  # the harness's own paired bootstrap
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -53,9 +60,6 @@ def _float(text: str) -> float:
 
 
 def _defaults(base: Path) -> dict:
-    sys.path.insert(0, str(ROOT))
-    from harness.config.load import load_experiment
-
     return load_experiment(base, []).model_dump(mode="json")
 
 
@@ -74,43 +78,36 @@ def _same(a, b) -> bool:
     return a == b
 
 
-def _parse(value: str):
-    import yaml
+def _parse(value):
+    return yaml.safe_load(value) if isinstance(value, str) else value
 
-    return yaml.safe_load(value)
+
+def _points(sweep: harness.SweepResults) -> pd.DataFrame:
+    """points.csv with every cell as written (the swept values parsed as YAML where used)."""
+    return pd.read_csv(sweep.path / "points.csv", dtype=str, keep_default_na=False)
 
 
 def sweep_rows(name: str) -> list[dict]:
     folder = HERE / name
     if not (folder / "points.csv").exists():
         return []
-    points = list(csv.DictReader((folder / "points.csv").open()))
-    trials = list(csv.DictReader((folder / "trials.csv").open()))
-    resolved = (folder / "sweep.resolved.yaml").read_text()
-    import yaml
-
-    spec = yaml.safe_load(resolved)
-    keys = list(spec.get("grid", {}) or {}) + list(spec.get("zip", {}) or {})
+    sweep = harness.load(folder)
+    points, trials = _points(sweep), sweep.trials
+    keys = sweep.keys
     # today's defaults as the study ran them: the base named by the committed sweep file (the
     # resolved sweep records an absolute path of the checkout it ran in)
     committed = yaml.safe_load((HERE / "sweeps" / f"{name}.yaml").read_text())
     defaults = _defaults(((HERE / "sweeps") / committed["base"]).resolve())
-    by_trial = defaultdict(list)
-    for t in trials:
-        by_trial[(t["point_id"], t["controller"])].append(t)
+    ok = trials[trials.status == "ok"]
+    nc_mean = {r.point_id: float(r.mean) for r in points.itertuples() if r.controller == r.reference}
     rows = []
-    for p in points:
+    for p in points.to_dict("records"):
         if p["controller"] == p["reference"]:
             continue
         changed = [k for k in keys if not _same(_parse(p[k]), _get(defaults, k))]
-        ts = [t for t in by_trial[(p["point_id"], p["controller"])] if t["status"] == "ok"]
-        ref = [t for t in by_trial[(p["point_id"], p["reference"])] if t["status"] == "ok"]
-
-        def mean(rows_, field):
-            values = [_float(r[field]) for r in rows_]
-            values = [v for v in values if not math.isnan(v)]
-            return sum(values) / len(values) if values else math.nan
-
+        mine = ok[(ok.point_id == p["point_id"]) & (ok.controller == p["controller"])]
+        both = ok[(ok.point_id == p["point_id"]) & ok.controller.isin([p["controller"], p["reference"]])]
+        ref = ok[(ok.point_id == p["point_id"]) & (ok.controller == p["reference"])]
         rows.append(
             {
                 "sweep": name,
@@ -119,24 +116,35 @@ def sweep_rows(name: str) -> list[dict]:
                 "controller": p["controller"],
                 "changed": len(changed),
                 "values": {k: _parse(p[k]) for k in changed},
-                "nc": _float(next(q["mean"] for q in points if q["point_id"] == p["point_id"] and q["controller"] == p["reference"])),
-                "mean": _float(p["mean"]),
-                "diff": _float(p["diff_mean"]),
-                "lo": _float(p["diff_ci_low"]),
-                "hi": _float(p["diff_ci_high"]),
+                "nc": nc_mean[p["point_id"]],
+                "mean": float(p["mean"]),
+                "diff": float(p["diff_mean"]),
+                "lo": float(p["diff_ci_low"]),
+                "hi": float(p["diff_ci_high"]),
                 "wins": f"{p['wins']}/{p['paired_n']}",
-                "pdc": mean(ts, "lateral_frac_pdc"),
-                "ndc": mean(ts, "lateral_frac_ndc"),
-                "dorsal_dc": mean(ts, "dorsal_frac_pdc") + mean(ts, "dorsal_frac_ndc"),
-                "amp": mean(ts, "lateral_amp_median_rad"),
-                "nc_amp": mean(ref, "lateral_amp_median_rad"),
-                "ground": mean(ts + ref, "ground_contact_frac"),
-                "rocks": mean(ts + ref, "obstacle_contact_frac"),
-                "limit": mean(ts, "lateral_torque_limit_frac"),
-                "self": sum(int(float(t["self_contact_events"] or 0)) for t in ts),
+                "pdc": _mean(mine, "lateral_frac_pdc"),
+                "ndc": _mean(mine, "lateral_frac_ndc"),
+                "dorsal_dc": _mean(mine, "dorsal_frac_pdc") + _mean(mine, "dorsal_frac_ndc"),
+                "amp": _mean(mine, "lateral_amp_median_rad"),
+                "nc_amp": _mean(ref, "lateral_amp_median_rad"),
+                "ground": _mean(_in_table_order(both, p, trials), "ground_contact_frac"),
+                "rocks": _mean(_in_table_order(both, p, trials), "obstacle_contact_frac"),
+                "limit": _mean(mine, "lateral_torque_limit_frac"),
+                "self": int(mine.self_contact_events.fillna(0).sum()),
             }
         )
     return rows
+
+
+def _in_table_order(both: pd.DataFrame, point: dict, trials: pd.DataFrame) -> pd.DataFrame:
+    """The controller's trials, then the reference's (the order the sum of a mean runs in)."""
+    return pd.concat([both[both.controller == point["controller"]], both[both.controller == point["reference"]]])
+
+
+def _mean(frame: pd.DataFrame, column: str) -> float:
+    """The mean of a column's finite values in row order, as Python floats sum them (NaN when none)."""
+    values = [float(v) for v in frame[column] if not math.isnan(float(v))]
+    return sum(values) / len(values) if values else math.nan
 
 
 def pick(rows: list[dict]) -> tuple[list[dict], dict | None]:
@@ -178,8 +186,6 @@ FOLLOW_UPS = ("confirmation_window", "confirmation_region")
 
 
 def _sweep_set(name: str) -> dict:
-    import yaml
-
     spec = yaml.safe_load((HERE / name / "sweep.resolved.yaml").read_text(encoding="utf-8"))
     return dict(spec.get("set") or {})
 
@@ -196,8 +202,7 @@ def confirmation(chosen: dict | None, study_version: int | None) -> list[str]:
     path = HERE / CONFIRMATION / "points.csv"
     if not path.exists():
         return []
-    with path.open(newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
+    rows = _points(harness.load(HERE / CONFIRMATION)).to_dict("records")
     tested = {k: v for k, v in _sweep_set(CONFIRMATION).items() if k not in DESIGN_KEYS}
     wanted = {} if chosen is None else dict(chosen["values"])
     version = record_version(CONFIRMATION)
@@ -262,13 +267,12 @@ def confirmation(chosen: dict | None, study_version: int | None) -> list[str]:
     ]
 
 
-def _velocities(path: Path, controller: str) -> dict[str, dict[tuple[int, int], float]]:
-    """world seed -> {(pose, repeat): velocity} of the finished trials of `controller` in trials.csv."""
+def _velocities(folder: Path, controller: str) -> dict[str, dict[tuple[int, int], float]]:
+    """world seed -> {(pose, repeat): velocity} of the finished trials of `controller` in a sweep."""
+    trials = harness.load(folder).trials
     out: dict[str, dict[tuple[int, int], float]] = defaultdict(dict)
-    with path.open(newline="", encoding="utf-8") as handle:
-        for row in csv.DictReader(handle):
-            if row["controller"] == controller and row["status"] == "ok":
-                out[row["world.seed"]][(int(row["pose"]), int(row["repeat"]))] = float(row["velocity_bl_per_min"])
+    for row in trials[(trials.controller == controller) & (trials.status == "ok")].to_dict("records"):
+        out[str(row["world.seed"])][(int(row["pose"]), int(row["repeat"]))] = float(row["velocity_bl_per_min"])
     return out
 
 
@@ -278,16 +282,14 @@ def follow_up(name: str) -> list[str]:
     path = HERE / name / "trials.csv"
     if not path.exists():
         return []
-    from harness.experiment.stats import compare_pair  # the harness's own paired bootstrap
-
     mine, theirs = _scope(name), _scope(CONFIRMATION)
     version, their_version = record_version(name), record_version(CONFIRMATION)
     head = ["", f"### Follow-up (exploratory, not declared): DS with absition scope `{mine}` on the same piles ({name}/)", ""]
     if version != their_version:
         return head + [f"Not paired: it ran at record version {version}, the confirmation at {their_version}."]
-    follow = _velocities(path, "DS")
-    nc = _velocities(HERE / CONFIRMATION / "trials.csv", "NC")
-    ds = _velocities(HERE / CONFIRMATION / "trials.csv", "DS")
+    follow = _velocities(HERE / name, "DS")
+    nc = _velocities(HERE / CONFIRMATION, "NC")
+    ds = _velocities(HERE / CONFIRMATION, "DS")
     lines = head + [
         "NC, PDC and NDC never read the absition, so their trials under either scope are the same to the bit; DS with "
         f"absition scope `{mine}` ran on the same poses, repeats and noise and is paired here with the confirmation's trials "
@@ -337,9 +339,6 @@ def record_version(name: str) -> int | None:
 
 
 def today_version() -> int:
-    sys.path.insert(0, str(ROOT))
-    from harness.experiment.plan import RECORD_VERSION
-
     return RECORD_VERSION
 
 
