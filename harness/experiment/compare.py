@@ -32,6 +32,7 @@ import yaml
 
 from harness.core.atomic import atomic_write_text
 from harness.core.errors import HarnessError
+from harness.experiment import plots
 from harness.experiment.stats import (
     BOOTSTRAP_SEED,
     N_RESAMPLES,
@@ -247,29 +248,10 @@ def _f(x: float) -> str:
 
 def forest_plot(comp: Comparison, path: Path) -> Path:
     """Every row of both tables as a point with its 95 % interval, one panel per table."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    panels = [(f"controller - {comp.reference}, within each run", [(f"{label}  {c.controller}", c.diff_mean, c.diff_ci_low, c.diff_ci_high) for label, c in comp.within])]
-    panels.append((f"run - {comp.runs[0].label}, per controller", [(f"{a.run}  {a.controller} ({'paired' if a.paired else 'unpaired'})", a.diff_mean, a.diff_ci_low, a.diff_ci_high) for a in comp.across]))
-    panels = [p for p in panels if p[1]]
-    heights = [max(1.5, 0.32 * len(rows) + 0.9) for _, rows in panels]
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8.0, sum(heights)), gridspec_kw={"height_ratios": heights}, squeeze=False)
-    for ax, (title, rows) in zip(axes[:, 0], panels):
-        y = np.arange(len(rows))[::-1]
-        for yi, (_, mean, low, high) in zip(y, rows):
-            if math.isfinite(low) and math.isfinite(high):
-                ax.plot([low, high], [yi, yi], color="black", lw=1.5)
-            ax.plot([mean], [yi], "o", color="tab:red" if math.isfinite(low) and (low > 0 or high < 0) else "tab:gray")
-        ax.axvline(0.0, color="0.5", lw=0.8, ls="--")
-        ax.set_yticks(y, [r[0] for r in rows], fontsize=8)
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("difference [body lengths / min], 95 % interval", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    within = [(f"{label}  {c.controller}", c.diff_mean, c.diff_ci_low, c.diff_ci_high) for label, c in comp.within]
+    across = [(f"{a.run}  {a.controller} ({'paired' if a.paired else 'unpaired'})", a.diff_mean, a.diff_ci_low, a.diff_ci_high)
+              for a in comp.across]  # fmt: skip
+    plots.forest_plot([(f"controller - {comp.reference}, within each run", within), (f"run - {comp.runs[0].label}, per controller", across)], path)
     return path
 
 

@@ -39,6 +39,39 @@ TITLE_CHARS_PER_INCH = 11
 DejaVu Sans character is about 0.07 in wide) [1/in]."""
 
 
+FOREST_FILE = "forest.png"
+"""The forest plot of a run or sweep folder, beside its summary.md."""
+
+
+def forest_plot(panels: list[tuple[str, list[tuple[str, float, float, float]]]], path: Path, title: str = "") -> None:
+    """Differences with their 95 % intervals, one row each: panels of (title, [(label, mean, low,
+    high)]) [body lengths per minute]. A row whose interval excludes zero is drawn red, the others
+    grey; a row without an interval (too few pairs) is its mean alone."""
+    plt = pyplot()
+    panels = [panel for panel in panels if panel[1]]
+    if not panels:
+        return
+    heights = [max(1.5, 0.3 * len(rows) + 0.9) for _, rows in panels]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8.0, sum(heights)), gridspec_kw={"height_ratios": heights}, squeeze=False)
+    for ax, (panel_title, rows) in zip(axes[:, 0], panels):
+        y = np.arange(len(rows))[::-1]
+        for yi, (_, mean, low, high) in zip(y, rows):
+            bounded = math.isfinite(low) and math.isfinite(high)
+            if bounded:
+                ax.plot([low, high], [yi, yi], color="black", lw=1.5)
+            clear = bounded and (low > 0 or high < 0)
+            ax.plot([mean], [yi], "o", color="tab:red" if clear else "tab:gray")
+        ax.axvline(0.0, color="0.5", lw=0.8, ls="--")
+        ax.set_yticks(y, [r[0] for r in rows], fontsize=8)
+        ax.set_title(panel_title, fontsize=9)
+        ax.set_xlabel("difference [body lengths / min] with its 95 % interval", fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    save_png(fig, path)
+    plt.close(fig)
+
+
 def velocity_plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
     """Paper Fig. 5 (see `velocity_figure`) saved as a PNG at path."""
     plt = pyplot()

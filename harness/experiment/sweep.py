@@ -60,7 +60,7 @@ from harness.experiment.lock import FolderLock, folder_exclusive
 from harness.experiment.plan import (
     Shard, check_recipe, check_record_versions, check_same_experiment, config_hash, manifest_name, plan_trials,
 )  # fmt: skip
-from harness.experiment.plots import sweep_plot
+from harness.experiment.plots import FOREST_FILE, forest_plot, sweep_plot
 from harness.experiment.stats import METHOD_NOTE
 from harness.experiment.sweep_spec import Sweep
 from harness.experiment.tables import (
@@ -277,6 +277,14 @@ def write_sweep_tables(out_dir: Path, plot: bool = True) -> dict:
     atomic_write_text(out_dir / "trials.csv", _csv_text(["point_id"] + keys + TRIAL_COLUMNS, trial_rows))
     markdown = sweep_markdown(str(resolved.get("name") or out_dir.name), keys, point_rows, len(resolved["points"]))
     atomic_write_text(out_dir / "summary.md", markdown)
+    if plot:
+        forest_plot(
+            [("controller - reference, paired, per point", [
+                (f"{r['point_id']}  {r['controller']}", r["comparison"].diff_mean, r["comparison"].diff_ci_low, r["comparison"].diff_ci_high)
+                for r in point_rows if r["comparison"] is not None and r["controller"] != r["reference"]
+            ])],
+            out_dir / FOREST_FILE, str(resolved.get("name") or out_dir.name),
+        )  # fmt: skip
     if plot and 1 <= len(keys) <= 2:
         sweep_plot(
             [

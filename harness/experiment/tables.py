@@ -21,7 +21,7 @@ from harness.core.atomic import atomic_write_text, read_json
 from harness.core.errors import HarnessError
 from harness.core.names import CONTROLLERS
 from harness.experiment.plan import plan_trials, record_version_of
-from harness.experiment.plots import velocity_plot
+from harness.experiment.plots import FOREST_FILE, forest_plot, velocity_plot
 from harness.experiment.stats import METHOD_NOTE, PairedComparison, paired_comparisons
 
 TRIAL_COLUMNS = [
@@ -297,6 +297,16 @@ def thrust_markdown(summary: dict) -> list[str]:
     return lines
 
 
+def forest_rows(summary: dict, label: str = "") -> list[tuple[str, float, float, float]]:
+    """(label, difference, low, high) of every controller but the reference, from `summarize`."""
+    rows = []
+    for name, s in summary["controllers"].items():
+        c = s["paired"]
+        if name != summary["reference"] and c is not None:
+            rows.append((f"{label}{name}", c.diff_mean, c.diff_ci_low, c.diff_ci_high))
+    return rows
+
+
 def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
     """(Re)write trials.csv from the trial records (or read it when there are none), then the
     summary tables and the Fig. 5 plot. Returns {"markdown", "summary", "counts", "failed"}."""
@@ -320,6 +330,7 @@ def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
     atomic_write_text(out_dir / "summary.md", markdown)
     if plot:
         velocity_plot(rows, summary, out_dir / "fig5_velocity.png", title)
+        forest_plot([(f"controller - {summary['reference']}, paired", forest_rows(summary))], out_dir / FOREST_FILE, title)
     failed = [(r["trial_id"], r["reason"]) for r in rows if r["status"] != "ok"]
     counts = {"in_table": len(rows), "ok": len(rows) - len(failed), "failed": len(failed)}
     return {"markdown": markdown, "summary": summary, "counts": counts, "failed": failed}

@@ -259,6 +259,18 @@ def test_write_tables_draws_fig5(tmp_path):
     assert (tmp_path / "fig5_velocity.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_write_tables_draws_the_forest_plot_of_the_paired_differences(tmp_path):
+    from harness.experiment.tables import forest_rows
+
+    rows = [_record(c, p, r, "ok", v) for c, base in (("NC", 1.0), ("DS", 1.3)) for p in range(3) for r in range(2)
+            for v in [base + 0.1 * p + 0.01 * r]]  # fmt: skip
+    (tmp_path / "trials.csv").write_text(trials_csv_text([row_from_record(x) for x in rows]), newline="")
+    table = write_tables(tmp_path)
+    (label, mean, low, high), = forest_rows(table["summary"])
+    assert label == "DS" and mean == pytest.approx(0.3) and low == pytest.approx(0.3) and high == pytest.approx(0.3)
+    assert (tmp_path / "forest.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_write_tables_without_anything_to_tabulate(tmp_path):
     with pytest.raises(HarnessError, match=r"no trial records \(trials/\*/trial.json\) and no trials.csv"):
         write_tables(tmp_path, plot=False)

@@ -38,7 +38,7 @@ from harness.core.atomic import atomic_write_text, read_json
 from harness.core.errors import HarnessError
 from harness.core.paths import default_cache_dir
 from harness.experiment.compare import compare_runs, read_runs, write_comparison
-from harness.experiment.plots import absition_plot
+from harness.experiment.plots import FOREST_FILE, absition_plot
 from harness.experiment.report.figures import mode_timeline_plot, path_plot
 from harness.sim.timeseries import TrialSeries, load_timeseries
 from harness.worlds import WorldRecipe, world_recipe
@@ -398,6 +398,7 @@ def write_run_report(folder: Path, cache_dir: Path | None = None, sweep_name: st
         env, "run.html", index,
         root="", title=run.name, run_name=run.name, summary=_summary_table(run),
         fig5=_href("..", "fig5_velocity.png") if (folder / "fig5_velocity.png").is_file() else None, comparison=comparison,
+        forest=_href("..", FOREST_FILE) if (folder / FOREST_FILE).is_file() else None,
         trials=_trial_table(run, set(ids)), failed=failed, absent=len(absent), manifest=_flatten(manifest), config_text=run.config_text,
         files=[(n, _href("..", n)) for n in files], counts=_counts(run.trial_rows),
         sweep=(sweep_name, _href("..", "..", "..", REPORT_DIR, INDEX)) if sweep_name is not None else None,
