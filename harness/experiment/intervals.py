@@ -14,9 +14,11 @@ Methods (`METHODS`):
   (`stats.two_stage_bootstrap` is this with K = 1);
 - `t`: Student's t on the top-level means, n - 1 degrees of freedom (n = K or P);
 - `studentized`: bootstrap-t over the top-level clusters: t* = (m* - m) / se*, se from the
-  resampled cluster means; resamples whose clusters are all one (se* = 0) are dropped;
+  resampled cluster means; resamples whose clusters are all one (se* = 0) are dropped; not
+  defined (NaN) with fewer than 3 clusters;
 - `bca`: the bias-corrected and accelerated percentile interval of the top-level cluster
-  bootstrap (acceleration from the jackknife over the clusters; Efron 1987);
+  bootstrap (acceleration from the jackknife over the clusters; Efron 1987); not defined (NaN)
+  with fewer than 3 clusters;
 - `signflip`: the randomization interval: every mu0 whose exact sign-flip test of the top-level
   means minus mu0 is not rejected at 5 % (two-sided, all 2^n sign patterns). With n <= 5 no
   pattern count can reject at 5 % (the smallest two-sided p is 2 / 2^n >= 1/16), so the interval
@@ -60,9 +62,16 @@ def t_interval(d: np.ndarray, rng=None, resamples: int = 0) -> tuple[float, floa
     return float(m.mean() - half), float(m.mean() + half)
 
 
+MIN_CLUSTERS = 3
+"""Fewest top-level clusters for the cluster bootstraps (`studentized`, `bca`): with two, half the
+resamples repeat one cluster and the rest are the sample itself or its mirror."""
+
+
 def studentized(d: np.ndarray, rng: np.random.Generator, resamples: int) -> tuple[float, float]:
     m = top_means(d)
     n = m.size
+    if n < MIN_CLUSTERS:
+        return math.nan, math.nan
     mean, se = m.mean(), m.std(ddof=1) / math.sqrt(n)
     drawn = m[rng.integers(0, n, size=(resamples, n))]
     se_star = drawn.std(axis=1, ddof=1) / math.sqrt(n)
@@ -75,6 +84,8 @@ def studentized(d: np.ndarray, rng: np.random.Generator, resamples: int) -> tupl
 def bca(d: np.ndarray, rng: np.random.Generator, resamples: int) -> tuple[float, float]:
     m = top_means(d)
     n = m.size
+    if n < MIN_CLUSTERS:
+        return math.nan, math.nan
     mean = m.mean()
     boot = m[rng.integers(0, n, size=(resamples, n))].mean(axis=1)
     normal = NormalDist()

@@ -108,7 +108,16 @@ def cell(comp: dict, design: tuple[int, int, int], replicates: int, seed: int, m
             low, high = FUNCTIONS[method](d, boot_rng, RESAMPLES)
             hits[method] += low <= target <= high
             widths[method].append(high - low)
-    return {m: (hits[m] / replicates, float(np.mean(widths[m]))) for m in METHODS}
+    return _rates(hits, widths, replicates)
+
+
+def _rates(hits: dict, widths: dict, replicates: int) -> dict:
+    """{method: (coverage, mean width)}; (NaN, NaN) for a method not defined at the design."""
+    out = {}
+    for m in METHODS:
+        w = np.array(widths[m])
+        out[m] = (math.nan, math.nan) if np.all(np.isnan(w)) else (hits[m] / replicates, float(np.mean(w)))
+    return out
 
 
 def population(d: np.ndarray, n_poses: int, n_repeats: int, replicates: int, seed: int) -> dict:
@@ -127,10 +136,12 @@ def population(d: np.ndarray, n_poses: int, n_repeats: int, replicates: int, see
             low, high = FUNCTIONS[method](sample, boot_rng, RESAMPLES)
             hits[method] += low <= d[pile].mean() <= high
             widths[method].append(high - low)
-    return {m: (hits[m] / replicates, float(np.mean(widths[m]))) for m in METHODS}
+    return _rates(hits, widths, replicates)
 
 
 def _fmt(coverage: float, width: float) -> str:
+    if math.isnan(coverage):
+        return "n/a"
     w = "inf" if not math.isfinite(width) else f"{width:.3f}"
     return f"{100 * coverage:.1f} % / {w}"
 

@@ -59,3 +59,10 @@ def test_the_percentile_bootstrap_with_one_pile_resamples_poses_then_repeats():
     d[0, 0] = 1.0  # one pose of four holds every nonzero pair: a resample's mean is k/4 for k poses drawn
     low, high = FUNCTIONS["percentile"](d, np.random.default_rng(1), 4000)
     assert low == 0.0 and high in (0.5, 0.75)
+
+
+def test_cluster_bootstraps_are_not_defined_below_three_clusters():
+    d = _data(2, 5, 4)
+    for method in ("studentized", "bca"):
+        low, high = FUNCTIONS[method](d, np.random.default_rng(1), 500)
+        assert math.isnan(low) and math.isnan(high)
