@@ -5,18 +5,20 @@ controllers: [NC, NDC, PDC, DS]  # controller variants to compare
 reference_controller: null  # controller the others are compared with, pair by pair, in the tables; null = NC when it is run, else the first of `controllers`
 world:  # world (world.file names a world YAML)
   seed: null  # pins the world's seed; null = derived from the master seed
-  ground_friction: 1.0  # friction of the ground plane [-]
+  ground_friction: 0.4  # friction of the ground plane [-]
   start_region:  # where poses are drawn
     center_m: [0.0, 0.0]  # [x, y] [m]
     size_m: [1.0, 1.0]  # [x, y] extent [m]
   extent_m: 12.0  # robot farther than this from the origin = out of the world [m]
   type: peg_array  # world kind
+  layout: random  # random: density_per_m2 pegs, uniform, min_spacing_m apart (the paper's array); hexagonal: a triangular lattice of pitch lattice_spacing_m at a seeded offset and rotation (density_per_m2, min_spacing_m and max_attempts unused)
+  lattice_spacing_m: null  # hexagonal layout: distance between neighbouring peg centres [m]
   region_m: [16.0, 16.0]  # [x, y] size of the array [m]
-  density_per_m2: 16.0  # pegs per square metre [1/m^2]
+  density_per_m2: 12.0  # pegs per square metre [1/m^2]
   diameter_m: 0.05  # peg diameter [m]
   height_m: 0.15  # peg height [m]
   min_spacing_m: 0.12  # minimum centre-to-centre distance [m]
-  friction: 0.5  # peg friction coefficient [-]
+  friction: 0.4  # peg friction coefficient [-]
   max_attempts: 200000  # rejection-sampling attempts before giving up [-]
 snake:  # robot
   modules: 16  # number of actuated modules (= joints) [-]
@@ -32,13 +34,13 @@ snake:  # robot
   collision: capsule  # link collision shape
   self_collision: true  # collide non-adjacent modules with each other
   skin:  # skin friction model
-    friction: 0.9  # lateral friction coefficient across the body [-]
-    along_ratio: 0.3  # friction along the body axis divided by friction across it [-]
+    friction: 1.0  # lateral friction coefficient across the body [-]
+    along_ratio: 1.0  # friction along the body axis divided by friction across it [-] (the default 0.3 is the harness's old choice for flat-ground progress, outside the skin's declared range 0.5-1.0: configs/rock_pile.yaml sets 0.75, configs/peg_array.yaml the bare shell's 1.0; docs/MODEL.md, 'Contacts per environment')
     rolling_friction: 0.0  # rolling friction coefficient [m]
     spinning_friction: 0.001  # spinning (torsional) friction coefficient [m]
     restitution: 0.0  # coefficient of restitution [-]
-    contact_stiffness_n_m: 30000.0  # normal stiffness of the padded skin's contacts [N/m]
-    contact_damping_n_s_m: 150.0  # normal damping of the skin's contacts (~critical for one module) [N s/m]
+    contact_stiffness_n_m: 1000000.0  # normal stiffness of the padded skin's contacts [N/m]
+    contact_damping_n_s_m: 900.0  # normal damping of the skin's contacts (~critical for one module) [N s/m]
   actuator:  # joint servo
     position_gain: 0.3  # PyBullet positionGain (ERP-like, per step) [-]
     velocity_gain: 1.0  # PyBullet velocityGain [-]
@@ -88,7 +90,7 @@ controller:  # controller parameters
   calibration:  # offset calibration
     duration_s: 20.0  # simulated time on flat ground [s]
     transient_s: 6.0  # initial time left out of the mean [s]
-    ground_friction: 1.0  # friction of the calibration ground [-]
+    ground_friction: 0.4  # friction of the calibration ground [-]
 trial:  # trial design
   duration_s: 120.0  # simulated duration of a trial [s]
   poses: 5  # initial poses per experiment [-]
@@ -108,7 +110,7 @@ video:  # video
   height: 240  # frame height [px]
   fps: 10.0  # frames per simulated second [1/s]
   format: webm  # webm (VP8: plays in browsers and the report; about 15 ms a 320x240 frame, on the encoder thread), mp4 (mp4v: desktop players only, not browsers; under 1 ms) or png frames (a folder)
-  renderer: auto  # auto: the OpenGL renderer when a headless EGL context can be made (a GPU if there is one, else Mesa's software rasterizer), else TinyRenderer; gl: the OpenGL renderer (TinyRenderer, with a warning, when no context can be made); tiny: PyBullet's CPU TinyRenderer; egl: PyBullet's EGL plugin. The renderer used is recorded in trial.json
+  renderer: auto  # auto: the OpenGL renderer when a headless EGL context can be made (a GPU if there is one, else Mesa's software rasterizer), else TinyRenderer; gl: the OpenGL renderer (TinyRenderer, with a warning, when no context can be made); tiny: PyBullet's CPU TinyRenderer; egl: PyBullet's EGL plugin. The OpenGL renderer draws obstacles where they were built, so loose rocks (world.freeze: false) are drawn by PyBullet's renderer. The renderer used is recorded in trial.json
   overlay: true  # draw time, controller, window modes and displacement
   camera:  # camera
     distance_m: 1.6  # camera distance to the target [m]
