@@ -39,7 +39,7 @@ snake:  # robot
   self_collision: true  # collide non-adjacent modules with each other
   skin:  # skin friction model
     friction: 0.9  # lateral friction coefficient across the body [-]
-    along_ratio: 0.3  # friction along the body axis divided by friction across it [-]
+    along_ratio: 0.75  # friction along the body axis divided by friction across it [-] (the default 0.3 is the harness's old choice for flat-ground progress, outside the skin's declared range 0.5-1.0: configs/rock_pile.yaml sets 0.75, configs/peg_array.yaml the bare shell's 1.0; docs/MODEL.md, 'Contacts per environment')
     rolling_friction: 0.0  # rolling friction coefficient [m]
     spinning_friction: 0.001  # spinning (torsional) friction coefficient [m]
     restitution: 0.0  # coefficient of restitution [-]
