@@ -110,11 +110,20 @@ def test_workers_see_the_environment_of_their_start_not_the_fork_servers(preload
 @pytest.mark.skipif("forkserver" not in mp.get_all_start_methods(), reason="no fork server on this platform")
 @pytest.mark.parametrize(("kind", "workers", "servers"), [("local", 2, 1), ("local", 1, 0), ("ray", 2, 0)])
 def test_start_workers_early_starts_the_fork_server_only_for_local_workers(kind, workers, servers):
+    # A child forked but not yet exec'd still shows this interpreter's command line (seen on a
+    # loaded machine): wait until every child shows its own, up to 10 s.
     code = (
-        "import sys, psutil\n"
+        "import sys, time, psutil\n"
         "from harness.experiment.executors import start_workers_early\n"
         "start_workers_early(sys.argv[1], int(sys.argv[2]), preload=('json',))\n"
-        "print(sum('forkserver' in ' '.join(c.cmdline()) for c in psutil.Process().children()))\n"
+        "deadline = time.time() + 10\n"
+        "while True:\n"
+        "    kids = psutil.Process().children()\n"
+        "    n = sum('forkserver' in ' '.join(c.cmdline()) for c in kids)\n"
+        "    if n or not kids or time.time() > deadline:\n"
+        "        break\n"
+        "    time.sleep(0.05)\n"
+        "print(n)\n"
     )
     out = subprocess.run([sys.executable, "-c", code, kind, str(workers)], capture_output=True, text=True, check=True)
     assert int(out.stdout) == servers
