@@ -37,8 +37,9 @@ unless `options={"world_seed": W}`: then that world is built (minutes for a pile
 on the observation's readings; stepping the env with it gives the harness trial's centroid path
 (a test checks 2 s against a trial to 1e-6 m). `WindowAmplitudes(env, "NC")` is a wrapper whose
 action is an amplitude per window slot and plane: the law keeps its windows, waves and timing,
-and the policy sets the amplitudes (the law's admittance is not applied), so a policy can learn
-when to raise or lower a window's amplitude, the decision directional compliance makes.
+and before each of its steps its amplitudes are set to the action and their rates to zero (so its
+admittance acts only within that one step), so a policy can learn when to raise or lower a
+window's amplitude, the decision directional compliance makes.
 """
 
 from __future__ import annotations
