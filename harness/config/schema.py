@@ -466,6 +466,20 @@ class VideoConfig(Strict):
 
 
 # ------------------------------------------------------------------------------ experiment ---
+class AnalysisConfig(Strict):
+    """How the tables read the trials (never what a trial does: outside the trial hash)."""
+
+    interval: Literal["percentile", "t"] = Field(
+        "percentile",
+        description=(
+            "95 % interval of a paired difference: percentile = two-stage percentile bootstrap (poses, then "
+            "repeats); t = Student's t on the per-pose mean differences, poses - 1 degrees of freedom. "
+            "Coverage at the project's sizes: results/statistics/COVERAGE.md (percentile 95 % at 5 poses x 4 "
+            "repeats, 86-92 % at 3 poses; t 94-96 % at both, about twice as wide at 3 poses)"
+        ),
+    )
+
+
 class ExperimentConfig(Strict):
     """One experiment: a world, a snake, the controller variants and the trial design."""
 
@@ -484,6 +498,7 @@ class ExperimentConfig(Strict):
     controller: ControllerConfig = Field(default_factory=ControllerConfig, description="controller parameters")
     trial: TrialConfig = Field(default_factory=TrialConfig, description="trial design")
     video: VideoConfig = Field(default_factory=VideoConfig, description="video")
+    analysis: AnalysisConfig = Field(default_factory=AnalysisConfig, description="how the tables read the trials")
 
     @property
     def reference(self) -> str:

@@ -25,11 +25,11 @@ without BLAS) and the planar displacement in Python floats; 4: the contacts per 
 (bare modules on the peg board, the skin at along ratio 0.75 in the pile: docs/MODEL.md,
 "Contacts per environment"), the model frozen in results/paper/PROPULSION.md."""
 HASH_EXCLUDE = {
-    "name": True, "controllers": True, "reference_controller": True, "video": True,
+    "name": True, "controllers": True, "reference_controller": True, "video": True, "analysis": True,
     "trial": {"poses", "repeats", "wall_time_limit_s"},
 }  # fmt: skip
 """Config fields that do not change a trial's result: names, which trials exist, the reference
-of the tables, video, the wall-clock limit."""
+and the interval method of the tables, video, the wall-clock limit."""
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass
 from typing import Iterable, Sequence
 
 import numpy as np
+from scipy import stats as sps
 
 from harness.core.errors import HarnessError
 
@@ -192,10 +193,30 @@ def _spread(pose_means: np.ndarray) -> float:
     return float(pose_means.std(ddof=1)) if pose_means.size >= 2 else math.nan
 
 
+INTERVALS = ("percentile", "t")
+"""The interval methods of the difference (`analysis.interval`; results/statistics/COVERAGE.md)."""
+
+
+def t_pose_interval(controller_by_pose: Sequence[np.ndarray], reference_by_pose: Sequence[np.ndarray]) -> tuple[float, float]:
+    """Student's t interval (95 %) of the mean of the per-pose mean differences, poses - 1 degrees
+    of freedom; NaN with fewer than 2 poses. With as many pairs in every pose its centre is
+    `diff_mean`; otherwise it is the unweighted mean of the pose means."""
+    means = np.array([float(np.mean(c - r)) for c, r in zip(controller_by_pose, reference_by_pose)])
+    if means.size < 2:
+        return math.nan, math.nan
+    half = float(sps.t.ppf(0.975, means.size - 1)) * float(means.std(ddof=1)) / math.sqrt(means.size)
+    return float(means.mean()) - half, float(means.mean()) + half
+
+
 def compare_pair(
-    controller: str, reference: str, controller_trials: dict, reference_trials: dict, n_resamples: int = N_RESAMPLES
+    controller: str, reference: str, controller_trials: dict, reference_trials: dict, n_resamples: int = N_RESAMPLES,
+    interval: str = "percentile",
 ) -> PairedComparison:
-    """`controller` against `reference`, each given as {(pose, repeat): velocity} of finished trials."""
+    """`controller` against `reference`, each given as {(pose, repeat): velocity} of finished trials.
+    `interval`: the difference's interval (`INTERVALS`); the spread difference's stays the
+    bootstrap's."""
+    if interval not in INTERVALS:
+        raise HarnessError(f"analysis.interval: {interval!r} is not one of {', '.join(INTERVALS)}")
     pairs = sorted(controller_trials.keys() & reference_trials.keys())
     if not pairs:
         nan = math.nan
@@ -212,7 +233,7 @@ def compare_pair(
     boot_diff, boot_spread = two_stage_bootstrap(
         controller_by_pose, reference_by_pose, pose_rng, repeat_rng, n_resamples
     )
-    diff_low, diff_high = percentile_interval(boot_diff)
+    diff_low, diff_high = percentile_interval(boot_diff) if interval == "percentile" else t_pose_interval(controller_by_pose, reference_by_pose)
     spread_low, spread_high = percentile_interval(boot_spread)
     return PairedComparison(
         controller=controller,
@@ -232,7 +253,7 @@ def compare_pair(
 
 
 def paired_comparisons(
-    rows: Iterable[dict], reference: str = "NC", controllers: Sequence[str] | None = None
+    rows: Iterable[dict], reference: str = "NC", controllers: Sequence[str] | None = None, interval: str = "percentile"
 ) -> list[PairedComparison]:
     """Every controller against `reference`, from trial rows (dicts with `controller`, `pose`,
     `repeat`, `status` and `velocity_bl_per_min`, e.g. from `trials.csv`).
@@ -249,4 +270,4 @@ def paired_comparisons(
     missing = [name for name in names if name not in trials]
     if missing:
         raise HarnessError(f"trial rows: no trials of controller {', '.join(map(repr, missing))}")
-    return [compare_pair(name, reference, trials[name], trials[reference]) for name in names]
+    return [compare_pair(name, reference, trials[name], trials[reference], interval=interval) for name in names]

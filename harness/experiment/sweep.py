@@ -65,6 +65,7 @@ from harness.experiment.stats import METHOD_NOTE
 from harness.experiment.sweep_spec import Sweep
 from harness.experiment.tables import (
     PAIRED_COLUMNS,
+    T_NOTE,
     TRIAL_COLUMNS,
     paired_cells,
     paired_markdown_cells,
@@ -259,7 +260,7 @@ def write_sweep_tables(out_dir: Path, plot: bool = True) -> dict:
             comparison = s["paired"]
             point_rows.append(
                 {"point_id": point_id, "values": values, "controller": name, "summary": s, "comparison": comparison,
-                 "reference": summary["reference"]}
+                 "reference": summary["reference"], "interval": summary["interval"]}
             )  # fmt: skip
     if not point_rows:
         raise HarnessError(f"{out_dir}: no point of the sweep has trials yet")
@@ -326,7 +327,9 @@ def sweep_markdown(title: str, keys: list[str], point_rows: list[dict], n_points
         cells += [_two(s["mean"]), _two(s["std"]), _two(s["pose_spread"]), f"{s['n_ok']}/{s['n_failed']}"]
         cells += paired_markdown_cells(r["comparison"])
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", METHOD_NOTE, ""]
+    intervals = {r["interval"] for r in point_rows}
+    lines += ["", METHOD_NOTE + (T_NOTE if intervals == {"t"} else "" if intervals == {"percentile"} else
+                                 " Points differ in their interval method (`analysis.interval`): each point's summary.md says which."), ""]  # fmt: skip
     controllers = []
     for r in point_rows:
         if r["controller"] != r["reference"] and r["controller"] not in controllers:

@@ -146,11 +146,11 @@ def default_reference(rows: list[dict]) -> str:
     return "NC" if "NC" in names else names[0]
 
 
-def paired_by_controller(rows: list[dict], reference: str, names: list[str]) -> dict[str, PairedComparison]:
+def paired_by_controller(rows: list[dict], reference: str, names: list[str], interval: str = "percentile") -> dict[str, PairedComparison]:
     """controller -> its paired comparison with the reference ({} when the reference has no rows)."""
     if reference not in {r["controller"] for r in rows}:
         return {}
-    return {c.controller: c for c in paired_comparisons(rows, reference, names)}
+    return {c.controller: c for c in paired_comparisons(rows, reference, names, interval)}
 
 
 def paired_cells(comparison: PairedComparison | None) -> dict:
@@ -160,13 +160,14 @@ def paired_cells(comparison: PairedComparison | None) -> dict:
     return {key: getattr(comparison, key) for key in PAIRED_COLUMNS}
 
 
-def summarize(rows: list[dict], reference: str | None = None) -> dict:
+def summarize(rows: list[dict], reference: str | None = None, interval: str = "percentile") -> dict:
     """Fig. 5 as numbers: per controller, mean velocity per pose, mean and std over trials, and
-    the paired comparison with `reference` (default: `default_reference`)."""
+    the paired comparison with `reference` (default: `default_reference`), its difference's
+    interval by `interval` (`stats.INTERVALS`)."""
     poses = sorted({r["pose"] for r in rows})
     reference = reference or default_reference(rows)
-    paired = paired_by_controller(rows, reference, _controllers(rows))
-    summary = {"poses": poses, "reference": reference, "controllers": {}}
+    paired = paired_by_controller(rows, reference, _controllers(rows), interval)
+    summary = {"poses": poses, "reference": reference, "interval": interval, "controllers": {}}
     for name in _controllers(rows):
         mine = [r for r in rows if r["controller"] == name]
         ok = [r for r in mine if r["status"] == "ok"]
@@ -254,6 +255,15 @@ def summary_csv_text(summary: dict) -> str:
     return buffer.getvalue()
 
 
+T_NOTE = (
+    " This table's mean-difference intervals are not those: they are Student's t intervals on the "
+    "per-pose mean differences, poses - 1 degrees of freedom (`analysis.interval: t`; the spread "
+    "differences keep the bootstrap's), chosen for its coverage at few poses "
+    "(results/statistics/COVERAGE.md)."
+)
+"""Appended to the method note when the tables use the t interval."""
+
+
 def summary_markdown(summary: dict, title: str) -> str:
     poses = summary["poses"]
     reference = summary["reference"]
@@ -273,7 +283,7 @@ def summary_markdown(summary: dict, title: str) -> str:
         cells = [_num(s["per_pose"][p]) for p in poses] + [_num(s["mean"]), _num(s["std"]), _num(s["pose_spread"]), str(s["n_ok"]), str(s["n_failed"])]
         cells += paired_markdown_cells(s["paired"])
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += ["", METHOD_NOTE]
+    lines += ["", METHOD_NOTE if summary.get("interval", "percentile") == "percentile" else METHOD_NOTE + T_NOTE]
     lines += thrust_markdown(summary)
     return "\n".join(lines) + "\n"
 
@@ -323,7 +333,7 @@ def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
     if not csv_path.exists():
         raise HarnessError(f"{out_dir}: no trial records (trials/*/trial.json) and no trials.csv")
     rows = read_trials_csv(csv_path)
-    summary = summarize(rows, cfg.reference if cfg is not None else None)
+    summary = summarize(rows, cfg.reference if cfg is not None else None, cfg.analysis.interval if cfg is not None else "percentile")
     title = cfg.name if cfg is not None and cfg.name else out_dir.name
     markdown = summary_markdown(summary, title) + "\n" + provenance_line(rows, cfg) + "\n"
     atomic_write_text(out_dir / "summary.csv", summary_csv_text(summary))

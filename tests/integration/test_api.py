@@ -36,3 +36,14 @@ def test_run_and_run_trial_agree(tmp_path: Path, cache_dir: Path) -> None:
     assert results.paired().set_index("controller").loc["DS", "paired_n"] == 2
     with pytest.raises(HarnessError, match="controller 'PDC': not among"):
         harness.run_trial(ROOT / "configs" / "flat.yaml", "PDC", set=SET, cache_dir=cache_dir)
+
+
+def test_another_interval_method_rewrites_only_the_tables(tmp_path: Path, cache_dir: Path) -> None:
+    out = tmp_path / "flat"
+    harness.run(ROOT / "configs" / "flat.yaml", set=SET, out=out, cache_dir=cache_dir)
+    records = {p: p.stat().st_mtime_ns for p in out.glob("trials/*/trial.json")}
+    assert "Student's t" not in (out / "summary.md").read_text()
+    results = harness.run(ROOT / "configs" / "flat.yaml", set=SET + ["analysis.interval=t"], out=out, cache_dir=cache_dir)
+    assert {p: p.stat().st_mtime_ns for p in out.glob("trials/*/trial.json")} == records  # no trial reran
+    assert "Student's t intervals on the per-pose mean differences" in (out / "summary.md").read_text()
+    assert results.config.analysis.interval == "t"

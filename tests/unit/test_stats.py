@@ -189,3 +189,39 @@ def test_duplicate_trial_and_missing_reference_are_errors():
         paired_comparisons(_rows("DS", DS))
     with pytest.raises(HarnessError, match="controller 'PDC'"):
         paired_comparisons(_rows("NC", NC), controllers=["PDC"])
+
+
+def test_the_t_interval_is_students_on_the_pose_mean_differences():
+    import math as _math
+
+    from scipy import stats as sps
+
+    from harness.experiment.stats import compare_pair
+
+    ref = {(p, r): 1.0 for p in range(4) for r in range(3)}
+    ctl = {(p, r): 1.0 + 0.1 * p + 0.01 * r for p in range(4) for r in range(3)}
+    t = compare_pair("DS", "NC", ctl, ref, n_resamples=500, interval="t")
+    b = compare_pair("DS", "NC", ctl, ref, n_resamples=500)
+    means = [0.1 * p + 0.01 for p in range(4)]
+    m = sum(means) / 4
+    sd = _math.sqrt(sum((x - m) ** 2 for x in means) / 3)
+    half = sps.t.ppf(0.975, 3) * sd / 2
+    assert (t.diff_ci_low, t.diff_ci_high) == pytest.approx((m - half, m + half))
+    assert t.diff_mean == b.diff_mean and t.spread_diff_ci_low == b.spread_diff_ci_low  # only the interval differs
+    assert (b.diff_ci_low, b.diff_ci_high) != (t.diff_ci_low, t.diff_ci_high)
+    with pytest.raises(Exception, match="analysis.interval"):
+        compare_pair("DS", "NC", ctl, ref, interval="bca")
+
+
+def test_the_interval_key_reaches_the_summary_and_stays_out_of_the_hash(tmp_path):
+    from harness.config.schema import ExperimentConfig
+    from harness.experiment.plan import TrialSpec, config_hash
+    from harness.experiment.tables import summarize
+
+    spec = TrialSpec("NC_p00_r00", "NC", 0, 0, False)
+    assert config_hash(ExperimentConfig(), spec) == config_hash(ExperimentConfig(analysis={"interval": "t"}), spec)
+    rows = [{"controller": c, "pose": p, "repeat": r, "status": "ok", "velocity_bl_per_min": 1.0 + (0.1 * p if c == "DS" else 0.0) + 0.01 * r}
+            for c in ("NC", "DS") for p in range(3) for r in range(2)]  # fmt: skip
+    t = summarize(rows, interval="t")["controllers"]["DS"]["paired"]
+    b = summarize(rows)["controllers"]["DS"]["paired"]
+    assert t.diff_mean == b.diff_mean and t.diff_ci_high > b.diff_ci_high

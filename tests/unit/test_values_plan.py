@@ -23,7 +23,7 @@ from harness.config import schema
 from harness.config.schema import ExperimentConfig
 from harness.core.errors import HarnessError
 
-NOT_RESULT_AFFECTING_SECTIONS = {"name", "controllers", "reference_controller", "video"}
+NOT_RESULT_AFFECTING_SECTIONS = {"name", "controllers", "reference_controller", "video", "analysis"}
 NOT_RESULT_AFFECTING_LEAVES = {("trial", "poses"), ("trial", "repeats"), ("trial", "wall_time_limit_s")}
 
 
@@ -129,14 +129,14 @@ def test_every_result_affecting_leaf_changes_the_hash_and_no_other_does(world):
         assert len({reference, *hexagonal}) == 3
     # the walk saw every section
     assert {p[0] for p in changed} == {"seed", "world", "snake", "controller", "trial"}
-    assert {p[0] for p in unchanged} == {"name", "controllers", "reference_controller", "video", "trial"}
+    assert {p[0] for p in unchanged} == {"name", "controllers", "reference_controller", "video", "trial", "analysis"}
     assert NOT_RESULT_AFFECTING_LEAVES <= unchanged and ("video", "camera", "fov_deg") in unchanged
     assert len(changed) > 60
 
 
 def test_hash_exclusions_are_the_declared_ones():
     assert HASH_EXCLUDE == {
-        "name": True, "controllers": True, "reference_controller": True, "video": True,
+        "name": True, "controllers": True, "reference_controller": True, "video": True, "analysis": True,
         "trial": {"poses", "repeats", "wall_time_limit_s"},
     }  # fmt: skip
 
