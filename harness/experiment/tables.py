@@ -146,7 +146,7 @@ def default_reference(rows: list[dict]) -> str:
     return "NC" if "NC" in names else names[0]
 
 
-def paired_by_controller(rows: list[dict], reference: str, names: list[str], interval: str = "percentile") -> dict[str, PairedComparison]:
+def paired_by_controller(rows: list[dict], reference: str, names: list[str], interval: str) -> dict[str, PairedComparison]:
     """controller -> its paired comparison with the reference ({} when the reference has no rows)."""
     if reference not in {r["controller"] for r in rows}:
         return {}
@@ -283,7 +283,7 @@ def summary_markdown(summary: dict, title: str) -> str:
         cells = [_num(s["per_pose"][p]) for p in poses] + [_num(s["mean"]), _num(s["std"]), _num(s["pose_spread"]), str(s["n_ok"]), str(s["n_failed"])]
         cells += paired_markdown_cells(s["paired"])
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += ["", METHOD_NOTE if summary.get("interval", "percentile") == "percentile" else METHOD_NOTE + T_NOTE]
+    lines += ["", METHOD_NOTE if summary["interval"] == "percentile" else METHOD_NOTE + T_NOTE]
     lines += thrust_markdown(summary)
     return "\n".join(lines) + "\n"
 

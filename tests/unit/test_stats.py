@@ -225,3 +225,9 @@ def test_the_interval_key_reaches_the_summary_and_stays_out_of_the_hash(tmp_path
     t = summarize(rows, interval="t")["controllers"]["DS"]["paired"]
     b = summarize(rows)["controllers"]["DS"]["paired"]
     assert t.diff_mean == b.diff_mean and t.diff_ci_high > b.diff_ci_high
+    from harness.experiment.stats import METHOD_NOTE
+    from harness.experiment.tables import T_NOTE, summary_markdown
+
+    assert METHOD_NOTE + T_NOTE + "\n" in summary_markdown(summarize(rows, interval="t"), "x")
+    plain = summary_markdown(summarize(rows), "x")
+    assert METHOD_NOTE + "\n" in plain and T_NOTE not in plain
