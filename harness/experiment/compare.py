@@ -42,9 +42,9 @@ from harness.experiment.stats import (
     stable_seed,
     two_stage_bootstrap,
 )
+from harness.experiment.sweep import SWEEP_FILE
 from harness.experiment.tables import _controllers, interval_text, read_trials_csv
 
-SWEEP_FILE = "sweep.resolved.yaml"
 
 
 @dataclass
@@ -121,7 +121,7 @@ def order_by(runs: list[Run], key: str) -> list[Run]:
     out = []
     for value, i in ordered:
         run = runs[i]
-        out.append(Run(f"{key}={value}" if [v for v in values].count(value) == 1 else f"{key}={value} ({run.label})",
+        out.append(Run(f"{key}={value}" if values.count(value) == 1 else f"{key}={value} ({run.label})",
                        run.path, run.rows, run.master_seed, run.config))  # fmt: skip
     return out
 
