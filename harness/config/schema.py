@@ -9,11 +9,12 @@ description.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal, Optional, Union
+import re
+from typing import Annotated, Any, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from harness.core.names import ControllerName
+from harness.core.names import CONTROLLERS, ControllerName
 
 
 class Strict(BaseModel):
@@ -398,6 +399,12 @@ class TrialConfig(Strict):
     duration_s: float = Field(120.0, gt=0, le=3600, description="simulated duration of a trial [s]")
     poses: int = Field(5, ge=1, le=1000, description="initial poses per experiment [-]")
     repeats: int = Field(4, ge=1, le=1000, description="trials per pose and controller [-]")
+    piles: int = Field(
+        1, ge=1, le=100,
+        description="worlds of the design: pile 0 is the world of world.seed (or of the master seed), piles 1.. "
+        "are further worlds of the same recipe with seeds derived from the master seed, each with its own "
+        "poses and repeats; the tables then treat the pile as a random factor (piles, poses, repeats) [-]",
+    )
     physics_rate_hz: float = Field(240.0, ge=60, le=2000, description="physics step rate [Hz]")
     control_rate_hz: float = Field(60.0, gt=0, le=1000, description="controller rate (divides physics rate) [Hz]")
     settle_s: float = Field(1.0, ge=0, le=30, description="robot settles in its start shape before the clock [s]")
@@ -466,6 +473,23 @@ class VideoConfig(Strict):
 
 
 # ------------------------------------------------------------------------------ experiment ---
+VARIANT_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+
+
+class VariantConfig(Strict):
+    """A named controller: one of the paper's four with some of its parameters changed. Its trials
+    get the same poses, jitter and noise as the paper's controllers (they pair with them), and
+    the hash of the trial the changed parameters make, so a variant's trial is the same trial as
+    the one a config with those parameters would run."""
+
+    controller: ControllerName = Field(description="the paper's controller it varies")
+    set: dict[str, Any] = Field(
+        default_factory=dict,
+        description="controller fields it changes, by dotted path below `controller` "
+        "(e.g. lateral.absition_scope: region)",
+    )
+
+
 class AnalysisConfig(Strict):
     """How the tables read the trials (never what a trial does: outside the trial hash)."""
 
@@ -473,11 +497,24 @@ class AnalysisConfig(Strict):
         "percentile",
         description=(
             "95 % interval of a paired difference: percentile = two-stage percentile bootstrap (poses, then "
-            "repeats); t = Student's t on the per-pose mean differences, poses - 1 degrees of freedom. "
+            "repeats; over several piles: piles, then poses, then repeats); t = Student's t on the per-pose "
+            "(several piles: per-pile) mean differences, poses - 1 (piles - 1) degrees of freedom. "
             "Coverage at the project's sizes: results/statistics/COVERAGE.md (percentile 95 % at 5 poses x 4 "
             "repeats, 86-92 % at 3 poses; t 94-96 % at both, about twice as wide at 3 poses)"
         ),
     )
+    pairs: list[list[str]] = Field(
+        [],
+        description="further paired comparisons besides every controller against the reference, each "
+        "[controller, reference] (e.g. [DS_region, DS]); in summary.md under the main table and in pairs.csv",
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> "AnalysisConfig":
+        for i, pair in enumerate(self.pairs):
+            if len(pair) != 2 or pair[0] == pair[1]:
+                raise ValueError(f"pairs.{i}: must be [controller, reference], two different names (got {pair})")
+        return self
 
 
 class ExperimentConfig(Strict):
@@ -485,10 +522,14 @@ class ExperimentConfig(Strict):
 
     name: Optional[str] = Field(None, pattern=r"^[A-Za-z0-9_.-]+$", description="results folder name; null = config file stem")
     seed: int = Field(0, ge=0, description="master seed; every random choice derives from it")
-    controllers: list[ControllerName] = Field(
-        ["NC", "NDC", "PDC", "DS"], min_length=1, description="controller variants to compare"
+    controllers: list[str] = Field(
+        ["NC", "NDC", "PDC", "DS"], min_length=1,
+        description="controllers to compare: the paper's NC, NDC, PDC, DS, and names of `variants`",
     )
-    reference_controller: Optional[ControllerName] = Field(
+    variants: dict[str, VariantConfig] = Field(
+        {}, description="named controllers: one of the paper's four with changed parameters (VariantConfig)"
+    )
+    reference_controller: Optional[str] = Field(
         None,
         description="controller the others are compared with, pair by pair, in the tables; "
         "null = NC when it is run, else the first of `controllers`",
@@ -507,20 +548,78 @@ class ExperimentConfig(Strict):
             return self.reference_controller
         return "NC" if "NC" in self.controllers else self.controllers[0]
 
+    def for_controller(self, name: str) -> tuple["ExperimentConfig", ControllerName]:
+        """(the config a trial of controller `name` runs with, the paper's controller it runs): the
+        config itself for NC, NDC, PDC and DS; for a variant, this config with the variant's
+        controller fields set (and no variants)."""
+        if name in CONTROLLERS:
+            return self, name  # type: ignore[return-value]
+        variant = self.variants[name]
+        return self.model_copy(update={"controller": _varied(self.controller, variant.set), "variants": {}}), variant.controller
+
     @model_validator(mode="after")
     def _check(self) -> "ExperimentConfig":
         if len(set(self.controllers)) != len(self.controllers):
             raise ValueError(f"controllers: duplicate names (got {self.controllers})")
+        for name, variant in self.variants.items():
+            if not VARIANT_NAME.match(name) or name in CONTROLLERS:
+                raise ValueError(
+                    f"variants.{name}: a variant's name is a letter then letters, digits or _, and not one of "
+                    f"{', '.join(CONTROLLERS)}"
+                )
+            try:
+                _varied(self.controller, variant.set)
+            except (ValueError, ValidationError) as exc:
+                raise ValueError(f"variants.{name}.set: {_first_error(exc)}") from None
+        unknown = [c for c in self.controllers if c not in CONTROLLERS and c not in self.variants]
+        if unknown:
+            raise ValueError(
+                f"controllers: {', '.join(unknown)}: not one of {', '.join(CONTROLLERS)} and not a name in variants"
+            )
         if self.reference_controller is not None and self.reference_controller not in self.controllers:
             raise ValueError(
                 f"reference_controller: must be one of controllers {self.controllers} (got {self.reference_controller})"
             )
-        if "DS" in self.controllers:
+        for i, pair in enumerate(self.analysis.pairs):
+            missing = [c for c in pair if c not in self.controllers]
+            if missing:
+                raise ValueError(f"analysis.pairs.{i}: {', '.join(missing)} not in controllers {self.controllers}")
+        if self.trial.piles > 1 and self.world.type == "flat":
+            raise ValueError(f"trial.piles: {self.trial.piles} piles need a world with a seed (rock_pile, peg_array), not flat")
+        for name in self.controllers:
+            cfg, law = self.for_controller(name)
+            if law != "DS":
+                continue
             for plane_name in ("lateral", "dorsal"):
-                plane: PlaneConfig = getattr(self.controller, plane_name)
+                plane: PlaneConfig = getattr(cfg.controller, plane_name)
                 if plane.enabled and plane.absition_thresholds_rad_s is None and plane.nominal_amplitude_rad == 0:
+                    where = "controller" if name == "DS" else f"variants.{name}: controller"
                     raise ValueError(
-                        f"controller.{plane_name}.absition_thresholds_rad_s: must be given when "
+                        f"{where}.{plane_name}.absition_thresholds_rad_s: must be given when "
                         "nominal_amplitude_rad is 0 and DS is used (+-2 A0 collapses to 0)"
                     )
         return self
+
+
+def _varied(controller: ControllerConfig, changes: dict[str, Any]) -> ControllerConfig:
+    """`controller` with `changes` ({dotted path: value}) set, validated."""
+    data = controller.model_dump(mode="python")
+    for path, value in changes.items():
+        parts = path.split(".")
+        node = data
+        for i, part in enumerate(parts[:-1]):
+            if not isinstance(node.get(part), dict):
+                raise ValueError(f"{'.'.join(parts[: i + 1])}: not a section of controller")
+            node = node[part]
+        if parts[-1] not in node:
+            raise ValueError(f"{path}: not a field of controller")
+        node[parts[-1]] = value
+    return ControllerConfig.model_validate(data)
+
+
+def _first_error(exc: Exception) -> str:
+    if isinstance(exc, ValidationError):
+        err = exc.errors()[0]
+        msg = err["msg"][:1].lower() + err["msg"][1:]
+        return f"{'.'.join(str(p) for p in err['loc'])}: {msg} (got {err.get('input')!r})"
+    return str(exc)

@@ -6,6 +6,10 @@ Spawn keys (fixed, documented, so a trial's seeds can be recomputed from its rec
 - initial pose p: SeedSequence(seed, spawn_key=(1, p))         -> position and heading
 - repeat r of p:  SeedSequence(seed, spawn_key=(2, p, r))      -> pose jitter and sensor noise
 
+A design over several piles (`trial.piles`) appends the pile k >= 1 to each key: world
+(0, k), pose (1, p, k), repeat (2, p, r, k). Pile 0 keeps the keys above, so a one-pile run
+and pile 0 of a run over piles are the same trials.
+
 The controller is not in any key: the four controllers face the same pose, jitter and sensor
 noise for the same (pose, repeat) (common random numbers), and differ only by their filter.
 """
@@ -41,19 +45,24 @@ class TrialSeeds:
         }
 
 
-def derived_world_seed(master: int) -> int:
-    return int(np.random.SeedSequence(master, spawn_key=(WORLD_KEY,)).generate_state(1)[0])
+def _pile_key(key: tuple[int, ...], pile: int) -> tuple[int, ...]:
+    return key if pile == 0 else (*key, pile)
 
 
-def world_seed(master: int, pinned: int | None) -> int:
-    """world.seed pins the world; otherwise it derives from the master seed."""
-    return int(pinned) if pinned is not None else derived_world_seed(master)
+def derived_world_seed(master: int, pile: int = 0) -> int:
+    return int(np.random.SeedSequence(master, spawn_key=_pile_key((WORLD_KEY,), pile)).generate_state(1)[0])
 
 
-def trial_seeds(master: int, pinned_world: int | None, pose: int, repeat: int) -> TrialSeeds:
+def world_seed(master: int, pinned: int | None, pile: int = 0) -> int:
+    """world.seed pins the world of pile 0; otherwise, and for every other pile, it derives from
+    the master seed."""
+    return int(pinned) if pinned is not None and pile == 0 else derived_world_seed(master, pile)
+
+
+def trial_seeds(master: int, pinned_world: int | None, pose: int, repeat: int, pile: int = 0) -> TrialSeeds:
     return TrialSeeds(
         master=master,
-        world=world_seed(master, pinned_world),
-        pose_key=(POSE_KEY, pose),
-        repeat_key=(REPEAT_KEY, pose, repeat),
+        world=world_seed(master, pinned_world, pile),
+        pose_key=_pile_key((POSE_KEY, pose), pile),
+        repeat_key=_pile_key((REPEAT_KEY, pose, repeat), pile),
     )

@@ -40,6 +40,7 @@ from harness.config.load import dump_resolved
 from harness.config.schema import ExperimentConfig, VideoConfig
 from harness.core.atomic import atomic_write_json, atomic_write_npz, atomic_write_text, read_json
 from harness.core.errors import HarnessError
+from harness.core.names import CONTROLLERS
 from harness.core.seeds import trial_seeds, world_seed
 from harness.experiment.executors import TRIAL_PRELOAD, JobFailed, SerialExecutor, current_node, make_executor, start_workers_early
 from harness.experiment.lock import FolderLock, folder_exclusive
@@ -72,12 +73,16 @@ def _run_one(job: tuple, progress=None) -> dict:
 
 
 def _record_head(cfg: ExperimentConfig, spec: TrialSpec) -> dict:
-    """The fields every trial record starts with, finished or failed."""
+    """The fields every trial record starts with, finished or failed: a trial on a pile other
+    than 0 has its `pile`, a variant's trial the paper controller it runs (`law`)."""
+    law = cfg.for_controller(spec.controller)[1]
     return {
         "trial_id": spec.trial_id,
         "controller": spec.controller,
         "pose": spec.pose,
         "repeat": spec.repeat,
+        **({} if spec.pile == 0 else {"pile": spec.pile}),
+        **({} if law == spec.controller else {"law": law}),
         "world": cfg.world.type,
         "config_hash": config_hash(cfg, spec),
         "record_version": RECORD_VERSION,
@@ -92,7 +97,8 @@ def execute_trial(
     A trial that raises is recorded as failed with the exception; the caller goes on.
     progress: `run_trial`'s progress(t, duration) callback. code: `code_provenance()` of the
     parent (None = looked up here)."""
-    seeds = trial_seeds(cfg.seed, cfg.world.seed, spec.pose, spec.repeat)
+    seeds = trial_seeds(cfg.seed, cfg.world.seed, spec.pose, spec.repeat, spec.pile)
+    run_cfg, law = cfg.for_controller(spec.controller)
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     record = {
         **_record_head(cfg, spec),
@@ -114,7 +120,7 @@ def execute_trial(
             centre = cfg.world.start_region.center_m
             observer = VideoObserver(cfg.video, trial_dir, overview_target=(centre[0], centre[1], 0.0))
         result = run_trial(
-            cfg, spec.controller, spec.pose, seeds, (offsets["lateral"], offsets["dorsal"]), cache_dir, observer=observer,
+            run_cfg, law, spec.pose, seeds, (offsets["lateral"], offsets["dorsal"]), cache_dir, observer=observer,
             progress=progress,
         )
     except BaseException as exc:
@@ -136,7 +142,7 @@ def execute_trial(
     plot_error = None
     if plots:
         try:
-            absition_plot(result.timeseries, cfg, spec.controller, trial_dir / "absition.png", title=spec.trial_id)
+            absition_plot(result.timeseries, run_cfg, law, trial_dir / "absition.png", title=spec.trial_id)
         except Exception as exc:  # a plot failure must not lose the trial
             plot_error = f"{exc.__class__.__name__}: {exc}"
     record.update(
@@ -249,9 +255,24 @@ def _host() -> dict:
 
 
 def _prebuild_world(cfg: ExperimentConfig, cache_dir: Path | None) -> dict:
-    """Build (or load) the world recipe once in the parent so workers hit the cache."""
-    _, info = prepare_world(cfg.world, world_seed(cfg.seed, cfg.world.seed), cache_dir)
+    """Build (or load) the world recipe of every pile once in the parent so workers hit the
+    cache. Pile 0's build info, with `piles` [{pile, seed, recipe_sha256}] when there are several."""
+    infos = []
+    for pile in range(cfg.trial.piles):
+        seed = world_seed(cfg.seed, cfg.world.seed, pile)
+        if cfg.trial.piles > 1:
+            log.info("pile %d of %d: world seed %d", pile, cfg.trial.piles, seed)
+        infos.append((seed, prepare_world(cfg.world, seed, cache_dir)[1]))
+    info = dict(infos[0][1])
+    if cfg.trial.piles > 1:
+        info["piles"] = [{"pile": k, "seed": seed, "recipe_sha256": i.get("recipe_sha256")} for k, (seed, i) in enumerate(infos)]
     return info
+
+
+def pile_recipes(world_info: dict) -> dict[int, str]:
+    """pile -> its world recipe's content hash, from `_prebuild_world`'s info."""
+    piles = world_info.get("piles") or [{"pile": 0, "recipe_sha256": world_info.get("recipe_sha256")}]
+    return {int(p["pile"]): p["recipe_sha256"] for p in piles}
 
 
 class Progress:
@@ -307,12 +328,17 @@ class Progress:
 
 
 def prepare_experiment(cfg: ExperimentConfig, cache_dir: Path | None) -> dict:
-    """Build (or load) the world and calibrate: {"world_info", "offsets"}. Done before anything
-    is written, so an impossible world leaves no results folder behind."""
+    """Build (or load) the worlds and calibrate: {"world_info", "offsets", "offsets_by_controller"}
+    (a variant whose parameters change the calibration has offsets of its own). Done before
+    anything is written, so an impossible world leaves no results folder behind."""
     world_info = _prebuild_world(cfg, cache_dir)
     offsets = friction_offsets(cfg, cache_dir)
     log.info("friction offsets: lateral %.4f rad (%s), dorsal %.4f rad (%s)", offsets["lateral"], offsets["source"]["lateral"], offsets["dorsal"], offsets["source"]["dorsal"])
-    return {"world_info": world_info, "offsets": offsets}
+    by_controller = {
+        name: offsets if name in CONTROLLERS else friction_offsets(cfg.for_controller(name)[0], cache_dir)
+        for name in cfg.controllers
+    }  # fmt: skip
+    return {"world_info": world_info, "offsets": offsets, "offsets_by_controller": by_controller}
 
 
 def now_text() -> str:
@@ -344,16 +370,23 @@ def run_manifest(cfg: ExperimentConfig, setup: dict, common: dict, planned: int,
         "world": {"type": cfg.world.type, "seed": world_seed(cfg.seed, cfg.world.seed), "build": setup["world_info"]},
         "robot": {"urdf_sha256": urdf_sha256(cfg.snake)},
         "friction_offsets": setup["offsets"],
+        **({"variants": {
+            name: {**v.model_dump(mode="json"), "friction_offsets": setup["offsets_by_controller"][name]}
+            for name, v in cfg.variants.items()
+        }} if cfg.variants else {}),
     }
 
 
 def trial_jobs(
-    cfg: ExperimentConfig, specs: list[TrialSpec], out_dir: Path, offsets: dict, cache_dir: Path | None, plots: bool,
+    cfg: ExperimentConfig, specs: list[TrialSpec], out_dir: Path, setup: dict, cache_dir: Path | None, plots: bool,
     code: dict,
 ) -> list[tuple]:
-    """The worker jobs (`_run_one`'s argument) of these trials; code: `code_provenance()`."""
+    """The worker jobs (`_run_one`'s argument) of these trials; setup: `prepare_experiment`'s;
+    code: `code_provenance()`."""
     cfg_data = cfg.model_dump(mode="json")
-    return [(cfg_data, spec, str(out_dir), offsets, str(cache_dir) if cache_dir else None, plots, code) for spec in specs]
+    by_controller = setup["offsets_by_controller"]
+    cache = str(cache_dir) if cache_dir else None
+    return [(cfg_data, spec, str(out_dir), by_controller[spec.controller], cache, plots, code) for spec in specs]
 
 
 def locked_tables(out_dir: Path, cfg: ExperimentConfig) -> dict:
@@ -391,7 +424,7 @@ def run_batch(
     start_workers_early(executor, workers)
     setup = prepare_experiment(cfg, cache_dir)
     if not fresh:
-        check_recipe(cfg, out_dir, specs, setup["world_info"]["recipe_sha256"])
+        check_recipe(cfg, out_dir, specs, pile_recipes(setup["world_info"]))
     with FolderLock(out_dir, shard):
         prepare_folder(cfg, out_dir, fresh, None if shard is None else specs)
         todo = unfinished_trials(cfg, specs, out_dir, retry_failed)
@@ -402,7 +435,7 @@ def run_batch(
         manifest_path = out_dir / manifest_name(shard)
         atomic_write_json(manifest_path, manifest)
 
-        jobs = trial_jobs(cfg, todo, out_dir, setup["offsets"], cache_dir, plots, code_provenance())
+        jobs = trial_jobs(cfg, todo, out_dir, setup, cache_dir, plots, code_provenance())
         wall0 = time.perf_counter()
         executor_used = make_executor_for(executor, workers, ray_address, len(jobs))
         try:

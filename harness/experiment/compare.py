@@ -58,16 +58,16 @@ class Run:
     config: dict = field(default_factory=dict)
     """the resolved config as plain data ({} when the folder has none)"""
 
-    def velocities(self, controller: str) -> dict[tuple[int, int], float]:
-        """{(pose, repeat): velocity} of the controller's finished trials."""
+    def velocities(self, controller: str) -> dict[tuple[int, int, int], float]:
+        """{(pile, pose, repeat): velocity} of the controller's finished trials."""
         return {
-            (r["pose"], r["repeat"]): r["velocity_bl_per_min"]
+            (r.get("pile", 0), r["pose"], r["repeat"]): r["velocity_bl_per_min"]
             for r in self.rows
             if r["controller"] == controller and r["status"] == "ok" and math.isfinite(r["velocity_bl_per_min"])
         }
 
-    def world_seeds(self, controller: str) -> dict[tuple[int, int], str]:
-        return {(r["pose"], r["repeat"]): str(r.get("world_seed", "")) for r in self.rows if r["controller"] == controller}
+    def world_seeds(self, controller: str) -> dict[tuple[int, int, int], str]:
+        return {(r.get("pile", 0), r["pose"], r["repeat"]): str(r.get("world_seed", "")) for r in self.rows if r["controller"] == controller}
 
     def value(self, key: str):
         """The resolved config's value at a dotted key (KeyError when it has none)."""
@@ -163,13 +163,14 @@ def pairable(a: Run, b: Run, controller: str) -> bool:
     return bool(common) and all(sa[k] == sb[k] for k in common)
 
 
-def _by_pose(trials: dict[tuple[int, int], float]) -> list[np.ndarray]:
-    poses = sorted({p for p, _ in trials})
-    return [np.array([trials[k] for k in sorted(trials) if k[0] == p]) for p in poses]
+def _by_pose(trials: dict[tuple[int, int, int], float]) -> list[np.ndarray]:
+    poses = sorted({k[:2] for k in trials})
+    return [np.array([trials[k] for k in sorted(trials) if k[:2] == p]) for p in poses]
 
 
-def _mean_resamples(trials: dict[tuple[int, int], float], seed_text: str) -> np.ndarray:
-    """Bootstrap distribution of one run's mean velocity: poses, then repeats within a pose."""
+def _mean_resamples(trials: dict[tuple[int, int, int], float], seed_text: str) -> np.ndarray:
+    """Bootstrap distribution of one run's mean velocity: poses (every (pile, pose) of a run over
+    piles), then repeats within a pose."""
     groups = _by_pose(trials)
     seq = np.random.SeedSequence([BOOTSTRAP_SEED, stable_seed(seed_text)])
     pose_seq, repeat_seq = seq.spawn(2)

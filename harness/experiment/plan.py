@@ -1,6 +1,7 @@
 """The trials of an experiment, and how a finished trial is recognised (resume), simulator-free.
 
-A trial is (controller, pose, repeat). Its `config_hash` covers everything that changes its
+A trial is (controller, pose, repeat), and in a design over several piles (pile, controller,
+pose, repeat). Its `config_hash` covers everything that changes its
 result; a trial folder whose `trial.json` carries the same hash and a final status is finished
 and skipped on a rerun. `RECORD_VERSION` is part of every hash: bump it whenever the code changes
 results (even in the last bits), so that resume never mixes trials of old and new code.
@@ -25,11 +26,13 @@ without BLAS) and the planar displacement in Python floats; 4: the contacts per 
 (bare modules on the peg board, the skin at along ratio 0.75 in the pile: docs/MODEL.md,
 "Contacts per environment"), the model frozen in results/paper/PROPULSION.md."""
 HASH_EXCLUDE = {
-    "name": True, "controllers": True, "reference_controller": True, "video": True, "analysis": True,
-    "trial": {"poses", "repeats", "wall_time_limit_s"},
+    "name": True, "controllers": True, "variants": True, "reference_controller": True, "video": True,
+    "analysis": True, "trial": {"poses", "repeats", "piles", "wall_time_limit_s"},
 }  # fmt: skip
 """Config fields that do not change a trial's result: names, which trials exist, the reference
-and the interval method of the tables, video, the wall-clock limit."""
+and the comparisons of the tables, video, the wall-clock limit. A variant's trial is hashed from
+the config it runs with (`ExperimentConfig.for_controller`), so the variants themselves are
+outside."""
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,7 @@ class TrialSpec:
     pose: int
     repeat: int
     video: bool
+    pile: int = 0
 
 
 T = TypeVar("T")
@@ -86,15 +90,19 @@ def manifest_name(shard: Shard | None) -> str:
     return "manifest.json" if shard is None else f"manifest.{shard.label}.json"
 
 
-def trial_id(controller: str, pose: int, repeat: int) -> str:
-    return f"{controller}_p{pose:02d}_r{repeat:02d}"
+def trial_id(controller: str, pose: int, repeat: int, pile: int = 0) -> str:
+    """`DS_p03_r01`; on a pile other than 0, `DS_pile02_p03_r01`."""
+    return f"{controller}_p{pose:02d}_r{repeat:02d}" if pile == 0 else f"{controller}_pile{pile:02d}_p{pose:02d}_r{repeat:02d}"
 
 
 def config_hash(cfg: ExperimentConfig, spec: TrialSpec, version: int = RECORD_VERSION) -> str:
     """Hash of everything that changes this trial's result (not video, not the batch size), as
-    the code of record version `version` computed it."""
-    payload = cfg.model_dump(mode="json", exclude=HASH_EXCLUDE)
-    return canonical_hash({"v": version, "cfg": payload, "controller": spec.controller, "pose": spec.pose, "repeat": spec.repeat})
+    the code of record version `version` computed it. A variant's trial hashes as the trial of
+    its paper controller in the config it runs with; the pile enters only when it is not 0."""
+    run_cfg, law = cfg.for_controller(spec.controller)
+    payload = run_cfg.model_dump(mode="json", exclude=HASH_EXCLUDE)
+    keyed = {"v": version, "cfg": payload, "controller": law, "pose": spec.pose, "repeat": spec.repeat}
+    return canonical_hash(keyed if spec.pile == 0 else {**keyed, "pile": spec.pile})
 
 
 def record_version_of(record: dict, cfg: ExperimentConfig, spec: TrialSpec) -> int | None:
@@ -136,30 +144,34 @@ def check_record_versions(cfg: ExperimentConfig, out_dir: Path, specs: Sequence[
         )
 
 
-def check_recipe(cfg: ExperimentConfig, out_dir: Path, specs: Sequence[TrialSpec], recipe_sha256: str) -> None:
+def check_recipe(cfg: ExperimentConfig, out_dir: Path, specs: Sequence[TrialSpec], recipes: dict[int, str]) -> None:
     """Refuse to run into a folder whose finished trials of this config ran on another world
-    recipe (the same key built differently): resume would mix two worlds in one table."""
+    recipe (the same key built differently): resume would mix two worlds in one table.
+    recipes: pile -> the content hash its world builds as."""
     other = [
-        record for spec, record in finished_records(out_dir, specs)
+        (spec, record) for spec, record in finished_records(out_dir, specs)
         if record.get("config_hash") == config_hash(cfg, spec)
-        and record.get("recipe_sha256") not in (None, recipe_sha256)
+        and record.get("recipe_sha256") not in (None, recipes[spec.pile])
     ]  # fmt: skip
     if other:
-        theirs = sorted({r["recipe_sha256"][:12] for r in other})
+        theirs = sorted({r["recipe_sha256"][:12] for _, r in other})
+        ours = sorted({recipes[spec.pile][:12] for spec, _ in other})
         raise HarnessError(
             f"{out_dir}: {len(other)} finished trial(s) ran on world recipe {', '.join(theirs)}..., this world "
-            f"builds as {recipe_sha256[:12]}...; use --fresh to redo them, or --out for a new folder"
+            f"builds as {', '.join(ours)}...; use --fresh to redo them, or --out for a new folder"
         )
 
 
 def plan_trials(cfg: ExperimentConfig, video: bool) -> list[TrialSpec]:
-    """Every trial of the experiment, pose-major so early results cover every controller."""
+    """Every trial of the experiment, pile by pile, pose-major within a pile so early results
+    cover every controller."""
     specs = []
-    for pose in range(cfg.trial.poses):
-        for repeat in range(cfg.trial.repeats):
-            for controller in cfg.controllers:
-                wants_video = video and cfg.video.enabled and (cfg.video.which == "all" or repeat == 0)
-                specs.append(TrialSpec(trial_id(controller, pose, repeat), controller, pose, repeat, wants_video))
+    for pile in range(cfg.trial.piles):
+        for pose in range(cfg.trial.poses):
+            for repeat in range(cfg.trial.repeats):
+                for controller in cfg.controllers:
+                    wants_video = video and cfg.video.enabled and (cfg.video.which == "all" or repeat == 0)
+                    specs.append(TrialSpec(trial_id(controller, pose, repeat, pile), controller, pose, repeat, wants_video, pile))
     return specs
 
 

@@ -86,6 +86,7 @@ def velocity_figure(rows: list[dict], summary: dict, title: str):
     (drawn where a bar has 2 or more trials). The title is wrapped to the figure's width."""
     plt = pyplot()
     poses = summary["poses"]
+    level = summary.get("level", "pose")
     names = list(summary["controllers"])
     fig_width = max(3.6, 1.6 + 1.4 * len(names) * (len(poses) + 1) / 6)
     fig, ax = plt.subplots(figsize=(fig_width, 3.6))
@@ -95,7 +96,7 @@ def velocity_figure(rows: list[dict], summary: dict, title: str):
         for j, p in enumerate(poses):
             ax.bar(
                 i + (j - len(poses) / 2) * width, s["per_pose"][p], width * 0.9, color="black",
-                yerr=_trial_std(rows, name, p), capsize=3, ecolor="grey",
+                yerr=_trial_std(rows, name, p, level), capsize=3, ecolor="grey",
             )  # fmt: skip
         ax.bar(
             i + (len(poses) / 2) * width, s["mean"], width * 0.9, color="#d62728",
@@ -106,7 +107,7 @@ def velocity_figure(rows: list[dict], summary: dict, title: str):
     chars = max(20, int(fig_width * TITLE_CHARS_PER_INCH))
     heading = "\n".join(
         textwrap.wrap(title, chars, break_on_hyphens=False)
-        + textwrap.wrap("black = mean per pose, red = all trials; error bars +- std over trials", chars)
+        + textwrap.wrap(f"black = mean per {level}, red = all trials; error bars +- std over trials", chars)
     )
     fig.suptitle(heading, fontsize=9)  # centred on the figure, not on the axes beside the label
     ax.axhline(0, color="grey", lw=0.5)
@@ -114,12 +115,12 @@ def velocity_figure(rows: list[dict], summary: dict, title: str):
     return fig
 
 
-def _trial_std(rows: list[dict], controller: str, pose) -> float | None:
-    """Standard deviation (ddof 1) of the ok trials' velocities of (controller, pose), None for
-    fewer than 2 trials."""
+def _trial_std(rows: list[dict], controller: str, pose, level: str = "pose") -> float | None:
+    """Standard deviation (ddof 1) of the ok trials' velocities of (controller, pose), or of
+    (controller, pile) with level "pile", None for fewer than 2 trials."""
     v = [
         float(r["velocity_bl_per_min"]) for r in rows
-        if r["controller"] == controller and r["pose"] == pose and r["status"] == "ok"
+        if r["controller"] == controller and r.get(level, 0) == pose and r["status"] == "ok"
     ]  # fmt: skip
     return float(np.std(v, ddof=1)) if len(v) >= 2 else None
 

@@ -116,9 +116,10 @@ def _committed_rows(folder: Path) -> list[dict]:
 def _spec(row: dict) -> TrialSpec:
     try:
         controller, pose, repeat = row["controller"], int(row["pose"]), int(row["repeat"])
+        pile = int(row.get("pile") or 0)
     except (KeyError, ValueError) as exc:
         raise HarnessError(f"trials.csv: row {row.get('trial_id')!r}: no controller, pose and repeat") from exc
-    return TrialSpec(trial_id(controller, pose, repeat), controller, pose, repeat, video=False)
+    return TrialSpec(trial_id(controller, pose, repeat, pile), controller, pose, repeat, video=False, pile=pile)
 
 
 def folder_version(folder: Path, cfg: ExperimentConfig, rows: list[dict]) -> int | None:
@@ -164,7 +165,8 @@ def check_folder(folder: Path, trials: int, cache_dir: Path | None = None) -> Fo
         code = code_provenance()
         for row in rows[:trials]:
             spec = _spec(row)
-            record = execute_trial(cfg, spec, Path(scratch) / "trials" / spec.trial_id, offsets, cache_dir, plots=False, code=code)
+            own = offsets if spec.controller == cfg.for_controller(spec.controller)[1] else friction_offsets(cfg.for_controller(spec.controller)[0], cache_dir)
+            record = execute_trial(cfg, spec, Path(scratch) / "trials" / spec.trial_id, own, cache_dir, plots=False, code=code)
             check = compare_row(row, row_from_record(record))
             check.divergence = _divergence(folder / "trials" / spec.trial_id / "timeseries.npz", Path(scratch) / "trials" / spec.trial_id / "timeseries.npz")
             result.trials.append(check)

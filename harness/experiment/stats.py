@@ -18,6 +18,13 @@ each drawn pose. The statistic of a resample is the mean of all pair differences
 so a pose weighs by its number of pairs, as it does in `diff_mean`. Resamples come from a
 `numpy.random.Generator` seeded by `BOOTSTRAP_SEED` and a SHA-256 hash of the two controller
 names, so the same rows give the same floats in every process.
+
+Over several piles (`trial.piles`; rows with a `pile`), a pair is (pile, pose, repeat), the
+pile is a random factor and the interval is for the mean over the population of piles: the
+bootstrap draws piles first, then poses within each drawn pile, then repeats within each drawn
+pose (`three_stage_bootstrap`); the t interval is on the per-pile means, piles - 1 degrees of
+freedom; the pose spread is over the (pile, pose) cells. `variance_components` splits the
+differences' variance into pile, pose and repeat parts.
 """
 
 from __future__ import annotations
@@ -54,6 +61,23 @@ METHOD_NOTE = (
     "of the two controller names, so the table regenerates exactly."
 )
 
+PILES_METHOD_NOTE = (
+    "Differences are paired: every controller starts from the same piles, initial poses and repeats, "
+    "with the same seeds, as the reference controller, so each (pile, pose, repeat) where both trials "
+    "finished ok is one pair; the difference is the controller's velocity minus the reference's, "
+    "and wins counts the pairs where the controller is strictly faster. Pose spread is the "
+    "standard deviation (ddof 1) of a controller's (pile, pose) mean velocities on those pairs. The "
+    f"95 % intervals are for the mean over the population of piles: percentile intervals of a "
+    f"three-stage bootstrap with {N_RESAMPLES} resamples: piles are drawn with replacement, then "
+    "poses with replacement within each drawn pile, then repeats with replacement within each "
+    "drawn pose; a resample's statistic is the mean of its pair differences (every pair weighs the "
+    "same, as in the mean difference), and both controllers' spreads are taken on the same "
+    f"resampled piles, poses and repeats. The resamples are drawn from numpy's default generator "
+    f"seeded with {BOOTSTRAP_SEED}, a SHA-256 hash of the two controller names and the number of "
+    "piles, so the table regenerates exactly."
+)
+"""The method note of a design over several piles."""
+
 
 @dataclass(frozen=True)
 class PairedComparison:
@@ -80,6 +104,8 @@ class PairedComparison:
     """pose_spread - reference_pose_spread [BL/min]"""
     spread_diff_ci_low: float
     spread_diff_ci_high: float
+    n_piles: int = 1
+    """piles with at least one pair [-]; above 1, the interval is over piles"""
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -168,24 +194,30 @@ def percentile_interval(samples: np.ndarray) -> tuple[float, float]:
     return float(low), float(high)
 
 
-def _finished_velocities(rows: Iterable[dict]) -> dict[str, dict[tuple[int, int], float]]:
-    """controller -> {(pose, repeat): velocity} of its trials with status ok and a finite velocity.
+Key = tuple[int, int, int]
+"""(pile, pose, repeat) of a trial; pile 0 for rows without one."""
 
-    Controllers appear in the order of their first row, also when none of their trials is ok."""
-    out: dict[str, dict[tuple[int, int], float]] = {}
-    seen: set[tuple[str, int, int]] = set()
+
+def _finished_velocities(rows: Iterable[dict]) -> dict[str, dict[Key, float]]:
+    """controller -> {(pile, pose, repeat): velocity} of its trials with status ok and a finite
+    velocity. Controllers appear in the order of their first row, also when none of their trials
+    is ok."""
+    out: dict[str, dict[Key, float]] = {}
+    seen: set[tuple[str, int, int, int]] = set()
     for row in rows:
         controller, pose, repeat = str(row["controller"]), int(row["pose"]), int(row["repeat"])
-        if (controller, pose, repeat) in seen:
-            raise HarnessError(f"trial rows: {controller} pose {pose} repeat {repeat} appears more than once")
-        seen.add((controller, pose, repeat))
+        pile = int(row.get("pile") or 0)
+        if (controller, pile, pose, repeat) in seen:
+            where = f"pile {pile} " if pile else ""
+            raise HarnessError(f"trial rows: {controller} {where}pose {pose} repeat {repeat} appears more than once")
+        seen.add((controller, pile, pose, repeat))
         trials = out.setdefault(controller, {})
         raw = row["velocity_bl_per_min"]
         if row["status"] != "ok" or raw in (None, ""):
             continue
         velocity = float(raw)
         if math.isfinite(velocity):
-            trials[(pose, repeat)] = velocity
+            trials[(pile, pose, repeat)] = velocity
     return out
 
 
@@ -208,19 +240,182 @@ def t_pose_interval(controller_by_pose: Sequence[np.ndarray], reference_by_pose:
     return float(means.mean()) - half, float(means.mean()) + half
 
 
+def _keyed(trials: dict) -> dict[Key, float]:
+    """{(pile, pose, repeat): v}; {(pose, repeat): v} (one pile) is read as pile 0."""
+    return {(key if len(key) == 3 else (0, *key)): v for key, v in trials.items()}
+
+
+def _nested(controller_trials: dict, reference_trials: dict, pairs: list[Key]) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    """Per pile, per pose: (controller velocities, reference velocities) of its pairs, in repeat order."""
+    out = []
+    for pile in sorted({k for k, _, _ in pairs}):
+        cells = []
+        for pose in sorted({p for k, p, _ in pairs if k == pile}):
+            keys = [key for key in pairs if key[0] == pile and key[1] == pose]
+            cells.append((np.array([controller_trials[key] for key in keys]), np.array([reference_trials[key] for key in keys])))
+        out.append(cells)
+    return out
+
+
+def three_stage_bootstrap(
+    nested: list[list[tuple[np.ndarray, np.ndarray]]], rngs: Sequence[np.random.Generator], n_resamples: int = N_RESAMPLES
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bootstrap distributions of the paired mean difference and of the pose-spread difference
+    over piles: `nested[k][i]` = (controller, reference) velocities of pile k's pose i, K piles,
+    P_k poses in pile k, n_ki pairs in that pose (all >= 1); rngs = (pile, pose, repeat) streams.
+
+    Stage 1, piles: `integers(0, K, (B, K))`. Stage 2, poses: in each drawn pile, P_k poses with
+    replacement, floor(U * P_k), U = `random((B, K, max P))`. Stage 3, repeats: in each drawn
+    pose, n_ki repeats with replacement, floor(U * n_ki), U = `random((B, K, max P, max n))`.
+    A resample's difference is the mean of all its pair differences (every pair weighs the
+    same); its spread difference is the std (ddof 1) over its drawn (pile, pose) slots of the
+    controller's slot means minus the same for the reference.
+    """
+    pile_rng, pose_rng, repeat_rng = rngs
+    n_piles = len(nested)
+    poses = np.array([len(cells) for cells in nested], dtype=np.intp)  # (K,)
+    width_p = int(poses.max())
+    width_n = max(len(c) for cells in nested for c, _ in cells)
+    shape = (n_piles, width_p + 1, width_n + 1)  # pose width_p and repeat width_n are zero padding
+    v_c, v_r, counts = np.zeros(shape), np.zeros(shape), np.zeros((n_piles, width_p + 1), dtype=np.intp)
+    for k, cells in enumerate(nested):
+        for i, (c, r) in enumerate(cells):
+            v_c[k, i, : c.size], v_r[k, i, : r.size], counts[k, i] = c, r, c.size
+    in_cell = np.arange(width_n + 1) < counts[..., None]
+    point = float((v_c - v_r)[in_cell].mean())
+    centred = np.where(in_cell, v_c - v_r - point, 0.0)
+
+    pile_idx = pile_rng.integers(0, n_piles, size=(n_resamples, n_piles))  # (B, K)
+    drawn_p = poses[pile_idx]  # (B, K)
+    pose_idx = (pose_rng.random((n_resamples, n_piles, width_p)) * drawn_p[..., None]).astype(np.intp)  # (B, K, P)
+    pose_idx[np.arange(width_p) >= drawn_p[..., None]] = width_p
+    drawn_n = counts[pile_idx[..., None], pose_idx]  # (B, K, P)
+    repeat_idx = (repeat_rng.random((n_resamples, n_piles, width_p, width_n)) * drawn_n[..., None]).astype(np.intp)
+    repeat_idx[np.arange(width_n) >= drawn_n[..., None]] = width_n
+    flat = (pile_idx[..., None, None] * (width_p + 1) + pose_idx[..., None]) * (width_n + 1) + repeat_idx  # (B, K, P, N)
+
+    def slot_sums(values: np.ndarray) -> np.ndarray:  # (B, K, P)
+        return values.ravel()[flat].sum(axis=3)
+
+    total = drawn_n.sum(axis=(1, 2))
+    diff = point + slot_sums(centred).sum(axis=(1, 2)) / total
+    used = drawn_n > 0
+    slots = used.sum(axis=(1, 2))
+    if slots.min() < 2:
+        return diff, np.full(n_resamples, math.nan)
+    safe_n = np.where(used, drawn_n, 1)
+
+    def slot_spread(values: np.ndarray) -> np.ndarray:
+        means = np.where(used, slot_sums(values) / safe_n, 0.0)
+        centre = means.sum(axis=(1, 2)) / slots
+        return np.sqrt((np.where(used, means - centre[:, None, None], 0.0) ** 2).sum(axis=(1, 2)) / (slots - 1))
+
+    return diff, slot_spread(v_c) - slot_spread(v_r)
+
+
+def t_pile_interval(nested: list[list[tuple[np.ndarray, np.ndarray]]]) -> tuple[float, float]:
+    """Student's t interval (95 %) of the mean of the per-pile mean differences (a pile's mean:
+    of all its pairs), piles - 1 degrees of freedom."""
+    means = np.array([float(np.mean(np.concatenate([c - r for c, r in cells]))) for cells in nested])
+    half = float(sps.t.ppf(0.975, means.size - 1)) * float(means.std(ddof=1)) / math.sqrt(means.size)
+    return float(means.mean()) - half, float(means.mean()) + half
+
+
+@dataclass(frozen=True)
+class VarianceComponents:
+    """The paired differences' variance split by level (method of moments, floored at 0):
+    s_repeat^2 = pooled variance within poses; s_pose^2 = pooled variance of the pose means
+    within piles - s_repeat^2 / R; s_pile^2 = variance of the pile means - s_pose^2 / P -
+    s_repeat^2 / (P R), with P and R the mean poses per pile and pairs per pose. Each level's
+    share of the variance of the overall mean: s_pile^2 / K, s_pose^2 / (K P), s_repeat^2 / (K P R),
+    normalised. NaN where a level has no replication."""
+
+    piles: int
+    poses_per_pile: float
+    repeats_per_pose: float
+    s_pile: float
+    s_pose: float
+    s_repeat: float
+
+    def shares(self) -> tuple[float, float, float]:
+        k, p, r = self.piles, self.poses_per_pile, self.repeats_per_pose
+        parts = [self.s_pile**2 / k, self.s_pose**2 / (k * p), self.s_repeat**2 / (k * p * r)]
+        parts = [0.0 if not math.isfinite(x) else x for x in parts]
+        total = sum(parts)
+        return tuple(x / total for x in parts) if total > 0 else (math.nan, math.nan, math.nan)  # type: ignore[return-value]
+
+
+def variance_components(nested: list[list[np.ndarray]]) -> VarianceComponents:
+    """`nested[k][i]`: the pair differences of pile k's pose i."""
+    pose_means = [[float(np.mean(d)) for d in cells] for cells in nested]
+    within = [(d - d.mean()) for cells in nested for d in cells]
+    df_repeat = sum(d.size - 1 for d in within)
+    s_repeat2 = sum(float(np.sum(w**2)) for w in within) / df_repeat if df_repeat > 0 else math.nan
+    r_bar = float(np.mean([d.size for cells in nested for d in cells]))
+    df_pose = sum(len(m) - 1 for m in pose_means)
+    pose_ss = sum(float(np.sum((np.array(m) - np.mean(m)) ** 2)) for m in pose_means)
+    repeat_part = s_repeat2 if math.isfinite(s_repeat2) else 0.0
+    s_pose2 = max(0.0, pose_ss / df_pose - repeat_part / r_bar) if df_pose > 0 else math.nan
+    p_bar = float(np.mean([len(m) for m in pose_means]))
+    pile_means = np.array([np.mean(m) for m in pose_means])
+    s_pile2 = math.nan
+    if pile_means.size > 1:
+        pose_part = s_pose2 if math.isfinite(s_pose2) else 0.0
+        s_pile2 = max(0.0, float(pile_means.var(ddof=1)) - pose_part / p_bar - repeat_part / (p_bar * r_bar))
+    return VarianceComponents(len(nested), p_bar, r_bar, math.sqrt(s_pile2), math.sqrt(s_pose2), math.sqrt(s_repeat2))
+
+
+def pair_components(controller_trials: dict, reference_trials: dict) -> VarianceComponents | None:
+    """`variance_components` of controller - reference on their pairs ({(pile, pose, repeat): v});
+    None without pairs."""
+    controller_trials, reference_trials = _keyed(controller_trials), _keyed(reference_trials)
+    pairs = sorted(controller_trials.keys() & reference_trials.keys())
+    if not pairs:
+        return None
+    return variance_components([[c - r for c, r in cells] for cells in _nested(controller_trials, reference_trials, pairs)])
+
+
+def _compare_piles(
+    controller: str, reference: str, controller_trials: dict, reference_trials: dict, pairs: list[Key], n_resamples: int,
+    interval: str,
+) -> PairedComparison:
+    nested = _nested(controller_trials, reference_trials, pairs)
+    diffs = np.concatenate([c - r for cells in nested for c, r in cells])
+    cell_c = np.array([c.mean() for cells in nested for c, _ in cells])
+    cell_r = np.array([r.mean() for cells in nested for _, r in cells])
+    seed = np.random.SeedSequence([BOOTSTRAP_SEED, stable_seed(controller), stable_seed(reference), len(nested)])
+    boot_diff, boot_spread = three_stage_bootstrap(nested, [np.random.default_rng(s) for s in seed.spawn(3)], n_resamples)
+    diff_low, diff_high = percentile_interval(boot_diff) if interval == "percentile" else t_pile_interval(nested)
+    spread_low, spread_high = percentile_interval(boot_spread)
+    pose_spread, reference_spread = _spread(cell_c), _spread(cell_r)
+    return PairedComparison(
+        controller=controller, reference=reference, paired_n=len(pairs), n_poses=int(cell_c.size),
+        diff_mean=float(diffs.mean()), diff_ci_low=diff_low, diff_ci_high=diff_high, wins=int((diffs > 0).sum()),
+        pose_spread=pose_spread, reference_pose_spread=reference_spread, spread_diff=pose_spread - reference_spread,
+        spread_diff_ci_low=spread_low, spread_diff_ci_high=spread_high, n_piles=len(nested),
+    )  # fmt: skip
+
+
 def compare_pair(
     controller: str, reference: str, controller_trials: dict, reference_trials: dict, n_resamples: int = N_RESAMPLES,
     interval: str = "percentile",
 ) -> PairedComparison:
-    """`controller` against `reference`, each given as {(pose, repeat): velocity} of finished trials.
-    `interval`: the difference's interval (`INTERVALS`); the spread difference's stays the
-    bootstrap's."""
+    """`controller` against `reference`, each given as {(pile, pose, repeat): velocity} of finished
+    trials. `interval`: the difference's interval (`INTERVALS`); the spread difference's stays
+    the bootstrap's. Pairs on one pile: the two-stage analysis; on several: the three-stage one
+    (`three_stage_bootstrap`, `t_pile_interval`)."""
     if interval not in INTERVALS:
         raise HarnessError(f"analysis.interval: {interval!r} is not one of {', '.join(INTERVALS)}")
+    controller_trials, reference_trials = _keyed(controller_trials), _keyed(reference_trials)
     pairs = sorted(controller_trials.keys() & reference_trials.keys())
     if not pairs:
         nan = math.nan
-        return PairedComparison(controller, reference, 0, 0, nan, nan, nan, 0, nan, nan, nan, nan, nan)
+        return PairedComparison(controller, reference, 0, 0, nan, nan, nan, 0, nan, nan, nan, nan, nan, 0)
+    if len({pile for pile, _, _ in pairs}) > 1:
+        return _compare_piles(controller, reference, controller_trials, reference_trials, pairs, n_resamples, interval)
+    controller_trials = {(p, r): v for (_, p, r), v in controller_trials.items()}
+    reference_trials = {(p, r): v for (_, p, r), v in reference_trials.items()}
+    pairs = [(p, r) for _, p, r in pairs]
     poses = sorted({pose for pose, _ in pairs})
     by_pose = {pose: [pr for pr in pairs if pr[0] == pose] for pose in poses}
     controller_by_pose = [np.array([controller_trials[pr] for pr in by_pose[p]]) for p in poses]

@@ -42,6 +42,7 @@ from harness.config.load import load_experiment
 from harness.core.atomic import atomic_write_json, atomic_write_text
 from harness.core.errors import HarnessError
 from harness.experiment.batch import (
+    pile_recipes,
     Progress,
     code_provenance,
     common_manifest,
@@ -66,7 +67,7 @@ from harness.experiment.sweep_spec import Sweep
 from harness.experiment.tables import (
     PAIRED_COLUMNS,
     T_NOTE,
-    TRIAL_COLUMNS,
+    trial_columns,
     paired_cells,
     paired_markdown_cells,
     write_tables,
@@ -145,8 +146,8 @@ def run_sweep(
     setups = {point.point_id: prepare_experiment(point.config, cache_dir) for point in sweep.points}
     if not fresh:
         for point in sweep.points:
-            sha256 = setups[point.point_id]["world_info"]["recipe_sha256"]
-            check_recipe(point.config, point_dir(out_dir, point.point_id), [s for o, s in mine if o is point], sha256)
+            recipes = pile_recipes(setups[point.point_id]["world_info"])
+            check_recipe(point.config, point_dir(out_dir, point.point_id), [s for o, s in mine if o is point], recipes)
     with FolderLock(out_dir, shard):
         atomic_write_text(out_dir / SWEEP_FILE, resolved_sweep_text(sweep))
         common = common_manifest(started, workers, shard)
@@ -159,7 +160,7 @@ def run_sweep(
             todo = unfinished_trials(point.config, specs, folder, retry_failed=False)
             point_manifests[point.point_id] = run_manifest(point.config, setups[point.point_id], common, len(specs), len(todo))
             atomic_write_json(folder / manifest_name(shard), point_manifests[point.point_id])
-            jobs += trial_jobs(point.config, todo, folder, setups[point.point_id]["offsets"], cache_dir, plots, code)
+            jobs += trial_jobs(point.config, todo, folder, setups[point.point_id], cache_dir, plots, code)
             labels.update({config_hash(point.config, spec): f"{point.point_id}/{spec.trial_id}" for spec in todo})
         skipped = len(mine) - len(jobs)
         if skipped:
@@ -254,7 +255,7 @@ def write_sweep_tables(out_dir: Path, plot: bool = True) -> dict:
         key_cells = [value_cell(values.get(key)) for key in keys]
         with open(folder / "trials.csv", newline="", encoding="utf-8") as f:
             for row in csv.DictReader(f):
-                trial_rows.append([point_id] + key_cells + [row.get(k, "") for k in TRIAL_COLUMNS])
+                trial_rows.append((point_id, key_cells, row))
         summary = table["summary"]
         for name, s in summary["controllers"].items():
             comparison = s["paired"]
@@ -275,7 +276,11 @@ def write_sweep_tables(out_dir: Path, plot: bool = True) -> dict:
         ],
     )  # fmt: skip
     atomic_write_text(out_dir / "points.csv", points_csv)
-    atomic_write_text(out_dir / "trials.csv", _csv_text(["point_id"] + keys + TRIAL_COLUMNS, trial_rows))
+    columns = trial_columns([row for _, _, row in trial_rows])
+    atomic_write_text(
+        out_dir / "trials.csv",
+        _csv_text(["point_id"] + keys + columns, [[pid] + cells + [row.get(k, "") for k in columns] for pid, cells, row in trial_rows]),
+    )
     markdown = sweep_markdown(str(resolved.get("name") or out_dir.name), keys, point_rows, len(resolved["points"]))
     atomic_write_text(out_dir / "summary.md", markdown)
     if plot:

@@ -22,7 +22,7 @@ from harness.core.errors import HarnessError
 from harness.core.names import CONTROLLERS
 from harness.experiment.plan import plan_trials, record_version_of
 from harness.experiment.plots import FOREST_FILE, forest_plot, velocity_plot
-from harness.experiment.stats import METHOD_NOTE, PairedComparison, paired_comparisons
+from harness.experiment.stats import METHOD_NOTE, PILES_METHOD_NOTE, PairedComparison, _finished_velocities, compare_pair, pair_components, paired_comparisons
 
 TRIAL_COLUMNS = [
     "trial_id", "world", "world_seed", "controller", "pose", "repeat", "duration_s",
@@ -43,6 +43,17 @@ PAIRED_COLUMNS = [
     "spread_diff", "spread_diff_ci_low", "spread_diff_ci_high",
 ]  # fmt: skip
 """Columns of the paired comparison with the reference, in summary.csv and points.csv."""
+PAIRS_FILE = "pairs.csv"
+"""The further comparisons of `analysis.pairs` (written only when there are some)."""
+
+
+def trial_columns(rows: list[dict]) -> list[str]:
+    """TRIAL_COLUMNS, with `pile` after `world_seed` when some row is on a pile other than 0
+    (one-pile tables keep their columns)."""
+    if not any(int(r.get("pile") or 0) for r in rows):
+        return TRIAL_COLUMNS
+    at = TRIAL_COLUMNS.index("world_seed") + 1
+    return TRIAL_COLUMNS[:at] + ["pile"] + TRIAL_COLUMNS[at:]
 
 
 def row_from_record(record: dict) -> dict:
@@ -53,6 +64,7 @@ def row_from_record(record: dict) -> dict:
         "trial_id": record["trial_id"],
         "world": record.get("world"),
         "world_seed": record.get("world_seed"),
+        "pile": record.get("pile", 0),
         "controller": record["controller"],
         "pose": record["pose"],
         "repeat": record["repeat"],
@@ -116,11 +128,12 @@ def _fmt(value) -> str:
 
 
 def trials_csv_text(rows: list[dict]) -> str:
+    columns = trial_columns(rows)
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=TRIAL_COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n")
     writer.writeheader()
     for row in rows:
-        writer.writerow({k: _fmt(row.get(k)) for k in TRIAL_COLUMNS})
+        writer.writerow({k: _fmt(row.get(k)) for k in columns})
     return buffer.getvalue()
 
 
@@ -130,6 +143,7 @@ def read_trials_csv(path: Path) -> list[dict]:
     for row in rows:
         row["pose"] = int(row["pose"])
         row["repeat"] = int(row["repeat"])
+        row["pile"] = int(row.get("pile") or 0)
         for key in ("velocity_bl_per_min", "displacement_m", "duration_s"):
             row[key] = float(row[key]) if row.get(key) not in (None, "") else math.nan
     return rows
@@ -160,23 +174,48 @@ def paired_cells(comparison: PairedComparison | None) -> dict:
     return {key: getattr(comparison, key) for key in PAIRED_COLUMNS}
 
 
-def summarize(rows: list[dict], reference: str | None = None, interval: str = "percentile") -> dict:
-    """Fig. 5 as numbers: per controller, mean velocity per pose, mean and std over trials, and
-    the paired comparison with `reference` (default: `default_reference`), its difference's
-    interval by `interval` (`stats.INTERVALS`)."""
-    poses = sorted({r["pose"] for r in rows})
+def further_pairs(rows: list[dict], pairs, interval: str) -> list[PairedComparison]:
+    """The comparisons of `analysis.pairs` ([controller, reference] each) on the rows' trials."""
+    trials = _finished_velocities(rows)
+    out = []
+    for controller, reference in pairs:
+        missing = [n for n in (controller, reference) if n not in trials]
+        if missing:
+            raise HarnessError(f"analysis.pairs: no trials of {', '.join(missing)} in the table")
+        out.append(compare_pair(controller, reference, trials[controller], trials[reference], interval=interval))
+    return out
+
+
+def summarize(rows: list[dict], reference: str | None = None, interval: str = "percentile", pairs=()) -> dict:
+    """Fig. 5 as numbers: per controller, mean velocity per pose (per pile, over several piles),
+    mean and std over trials, and the paired comparison with `reference` (default:
+    `default_reference`), its difference's interval by `interval` (`stats.INTERVALS`); the
+    further comparisons `pairs` ([controller, reference] each); over several piles, the
+    variance components of every comparison. The pose spread is over (pile, pose) cells."""
+    piles = sorted({r.get("pile", 0) for r in rows})
+    level = "pile" if len(piles) > 1 else "pose"
+    poses = piles if level == "pile" else sorted({r["pose"] for r in rows})
     reference = reference or default_reference(rows)
-    paired = paired_by_controller(rows, reference, _controllers(rows), interval)
-    summary = {"poses": poses, "reference": reference, "interval": interval, "controllers": {}}
-    for name in _controllers(rows):
+    names = _controllers(rows)
+    paired = paired_by_controller(rows, reference, names, interval)
+    summary = {"level": level, "poses": poses, "reference": reference, "interval": interval, "controllers": {},
+               "pairs": further_pairs(rows, pairs, interval), "components": {}}  # fmt: skip
+    if level == "pile":
+        trials = _finished_velocities(rows)
+        compared = [(n, reference) for n in names if n != reference and reference in trials] + [tuple(x) for x in pairs]
+        summary["components"] = {pair: pair_components(trials.get(pair[0], {}), trials.get(pair[1], {})) for pair in compared}
+    for name in names:
         mine = [r for r in rows if r["controller"] == name]
         ok = [r for r in mine if r["status"] == "ok"]
         vel = np.array([float(r["velocity_bl_per_min"]) for r in ok])
         per_pose = {}
         for p in poses:
-            v = [float(r["velocity_bl_per_min"]) for r in ok if r["pose"] == p]
+            v = [float(r["velocity_bl_per_min"]) for r in ok if r.get(level, 0) == p]
             per_pose[p] = float(np.mean(v)) if v else math.nan
-        pose_means = np.array([v for v in per_pose.values() if math.isfinite(v)])
+        cells: dict = {}
+        for r in ok:
+            cells.setdefault((r.get("pile", 0), r["pose"]), []).append(float(r["velocity_bl_per_min"]))
+        pose_means = np.array([m for m in (float(np.mean(cells[key])) for key in sorted(cells)) if math.isfinite(m)])
         summary["controllers"][name] = {
             "per_pose": per_pose,
             "mean": float(vel.mean()) if vel.size else math.nan,
@@ -239,7 +278,7 @@ def paired_markdown_cells(comparison: PairedComparison | None) -> list[str]:
 def summary_csv_text(summary: dict) -> str:
     poses = summary["poses"]
     header = (
-        ["controller"] + [f"pose_{p}" for p in poses] + ["mean", "std", "pose_spread", "worst_pose", "best_pose", "n_ok", "n_failed"]
+        ["controller"] + [f"{summary.get('level', 'pose')}_{p}" for p in poses] + ["mean", "std", "pose_spread", "worst_pose", "best_pose", "n_ok", "n_failed"]
         + [f"{key}_mean" for key in SUMMARY_MEANS] + PAIRED_COLUMNS
     )  # fmt: skip
     buffer = io.StringIO()
@@ -262,20 +301,33 @@ T_NOTE = (
     "(results/statistics/COVERAGE.md)."
 )
 """Appended to the method note when the tables use the t interval."""
+PILES_T_NOTE = (
+    " This table's mean-difference intervals are not those: they are Student's t intervals on the "
+    "per-pile mean differences, piles - 1 degrees of freedom (`analysis.interval: t`; the spread "
+    "differences keep the bootstrap's; results/statistics/COVERAGE.md)."
+)
+"""The same over several piles."""
 
 
 def summary_markdown(summary: dict, title: str) -> str:
     poses = summary["poses"]
     reference = summary["reference"]
+    level = summary.get("level", "pose")
+    over = (
+        "Mean over the repeats of each initial pose; mean and standard deviation over all trials; "
+        "pose spread = standard deviation of the pose means. "
+        if level == "pose" else
+        f"Mean over the poses and repeats of each of {len(poses)} piles; mean and standard deviation over all "
+        "trials; pose spread = standard deviation of the (pile, pose) means; the intervals are over piles "
+        "(piles, then poses, then repeats are resampled). "
+    )  # fmt: skip
     lines = [
         f"### {title}: velocity of the geometric centre [body lengths / min]",
         "",
-        "Mean over the repeats of each initial pose; mean and standard deviation over all trials; "
-        "pose spread = standard deviation of the pose means. "
-        f"Paired with {reference}: mean difference with its 95 % interval, wins/pairs, and the "
+        over + f"Paired with {reference}: mean difference with its 95 % interval, wins/pairs, and the "
         "pose spread difference with its 95 % interval.",
         "",
-        "| controller | " + " | ".join(f"pose {p}" for p in poses)
+        "| controller | " + " | ".join(f"{level} {p}" for p in poses)
         + f" | mean | std | pose spread | trials ok | failed | diff vs {reference} [95 % CI] | wins/pairs | spread diff vs {reference} [95 % CI] |",
         "|---|" + "---:|" * (len(poses) + 8),
     ]
@@ -283,9 +335,62 @@ def summary_markdown(summary: dict, title: str) -> str:
         cells = [_num(s["per_pose"][p]) for p in poses] + [_num(s["mean"]), _num(s["std"]), _num(s["pose_spread"]), str(s["n_ok"]), str(s["n_failed"])]
         cells += paired_markdown_cells(s["paired"])
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += ["", METHOD_NOTE if summary["interval"] == "percentile" else METHOD_NOTE + T_NOTE]
+    lines += pairs_markdown(summary)
+    note = PILES_METHOD_NOTE if level == "pile" else METHOD_NOTE
+    lines += ["", note if summary["interval"] == "percentile" else note + (PILES_T_NOTE if level == "pile" else T_NOTE)]
+    lines += components_markdown(summary)
     lines += thrust_markdown(summary)
     return "\n".join(lines) + "\n"
+
+
+def pairs_markdown(summary: dict) -> list[str]:
+    """The further comparisons (`analysis.pairs`), under the main table."""
+    if not summary.get("pairs"):
+        return []
+    lines = ["", "Further pairs (`analysis.pairs`):", "", "| pair | pairs | difference [95 % CI] | wins/pairs |", "|---|---:|---|---:|"]
+    for c in summary["pairs"]:
+        lines.append(f"| {c.controller} - {c.reference} | {c.paired_n} | {interval_text(c.diff_mean, c.diff_ci_low, c.diff_ci_high)} | {c.wins}/{c.paired_n} |")
+    return lines
+
+
+def components_markdown(summary: dict) -> list[str]:
+    """Over several piles: the variance components of every comparison, and each level's share
+    of the variance of the mean difference."""
+    if not summary.get("components"):
+        return []
+    lines = [
+        "",
+        "Variance components of the paired differences (method of moments, `stats.VarianceComponents`): the "
+        "standard deviation between piles, between poses within a pile and between repeats of a pose, and each "
+        "level's share of the variance of the mean difference (the level to add to narrow the interval).",
+        "",
+        "| pair | piles | poses per pile | repeats per pose | s pile | s pose | s repeat | share pile / pose / repeat |",
+        "|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for (a, b), v in summary["components"].items():
+        if v is None:
+            lines.append(f"| {a} - {b} | 0 | | | n/a | n/a | n/a | n/a |")
+            continue
+        shares = " / ".join("n/a" if not math.isfinite(x) else f"{x:.2f}" for x in v.shares())
+        lines.append(
+            f"| {a} - {b} | {v.piles} | {v.poses_per_pile:.1f} | {v.repeats_per_pose:.1f} | {_num3(v.s_pile)} | "
+            f"{_num3(v.s_pose)} | {_num3(v.s_repeat)} | {shares} |"
+        )
+    return lines
+
+
+def _num3(v: float) -> str:
+    return f"{v:.3f}" if math.isfinite(v) else "n/a"
+
+
+def pairs_csv_text(summary: dict) -> str:
+    """pairs.csv: one row per further comparison."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["controller"] + PAIRED_COLUMNS)
+    for c in summary["pairs"]:
+        writer.writerow([c.controller] + [_fmt(v) for v in paired_cells(c).values()])
+    return buffer.getvalue()
 
 
 def thrust_markdown(summary: dict) -> list[str]:
@@ -314,6 +419,8 @@ def forest_rows(summary: dict, label: str = "") -> list[tuple[str, float, float,
         c = s["paired"]
         if name != summary["reference"] and c is not None:
             rows.append((f"{label}{name}", c.diff_mean, c.diff_ci_low, c.diff_ci_high))
+    for c in summary.get("pairs", []):
+        rows.append((f"{label}{c.controller} - {c.reference}", c.diff_mean, c.diff_ci_low, c.diff_ci_high))
     return rows
 
 
@@ -328,16 +435,21 @@ def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
     csv_path = out_dir / "trials.csv"
     if records:
         rows = [row_from_record(r) for r in records]
-        rows.sort(key=lambda r: (r["pose"], r["repeat"], CONTROLLER_ORDER.index(r["controller"]) if r["controller"] in CONTROLLER_ORDER else 99))
+        rows.sort(key=lambda r: (r["pile"], r["pose"], r["repeat"], CONTROLLER_ORDER.index(r["controller"]) if r["controller"] in CONTROLLER_ORDER else 99))
         atomic_write_text(csv_path, trials_csv_text(rows))
     if not csv_path.exists():
         raise HarnessError(f"{out_dir}: no trial records (trials/*/trial.json) and no trials.csv")
     rows = read_trials_csv(csv_path)
-    summary = summarize(rows, cfg.reference if cfg is not None else None, cfg.analysis.interval if cfg is not None else "percentile")
+    summary = summarize(
+        rows, cfg.reference if cfg is not None else None, cfg.analysis.interval if cfg is not None else "percentile",
+        cfg.analysis.pairs if cfg is not None else (),
+    )
     title = cfg.name if cfg is not None and cfg.name else out_dir.name
     markdown = summary_markdown(summary, title) + "\n" + provenance_line(rows, cfg) + "\n"
     atomic_write_text(out_dir / "summary.csv", summary_csv_text(summary))
     atomic_write_text(out_dir / "summary.md", markdown)
+    if summary["pairs"]:
+        atomic_write_text(out_dir / PAIRS_FILE, pairs_csv_text(summary))
     if plot:
         velocity_plot(rows, summary, out_dir / "fig5_velocity.png", title)
         forest_plot([(f"controller - {summary['reference']}, paired", forest_rows(summary))], out_dir / FOREST_FILE, title)

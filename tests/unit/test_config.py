@@ -48,13 +48,18 @@ EXPECTED = {
     "reference_not_run.yaml": "reference_controller: must be one of controllers ['NC', 'DS'] (got PDC)",
     "tab_indent.yaml": "line 3: invalid YAML",
     "top_level_list.yaml": "top level must be a mapping",
-    "unknown_controller.yaml": "controllers.1: must be one of 'NC', 'NDC', 'PDC' or 'DS' (got 'XYZ')",
+    "unknown_controller.yaml": "controllers: XYZ: not one of NC, NDC, PDC, DS and not a name in variants",
     "unknown_top_key.yaml": "controler: unknown key",
     "unknown_video_format.yaml": "video.format: must be one of",
     "unknown_world_type.yaml": "world.type: unknown world type 'lava_lake'",
     "world_file_not_string.yaml": "world.file: must be a path",
     "wrong_type_seed.yaml": "seed: input should be a valid integer (got 'seven')",
     "zero_windows.yaml": "controller.lateral.windows: must be >= 1 (got 0)",
+    "variant_bad_field.yaml": "variants.DS_x.set: lateral.absition_scop: not a field of controller",
+    "variant_bad_value.yaml": "variants.DS_x.set: lateral.absition_scope: input should be 'window' or 'region' (got 'everywhere')",
+    "variant_builtin_name.yaml": "variants.PDC: a variant's name is a letter then letters, digits or _, and not one of NC",
+    "pair_not_run.yaml": "analysis.pairs.0: PDC not in controllers ['NC', 'DS']",
+    "piles_on_flat.yaml": "trial.piles: 3 piles need a world with a seed (rock_pile, peg_array), not flat",
 }
 
 

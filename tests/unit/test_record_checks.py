@@ -77,9 +77,9 @@ def test_trials_on_another_recipe_stop_a_run(cfg, tmp_path):
     specs = plan_trials(cfg, video=False)
     _write_trial(tmp_path, cfg, specs[0], RECORD_VERSION, recipe="a" * 64)
     _write_trial(tmp_path, cfg, specs[1], RECORD_VERSION)  # recorded no recipe: nothing to compare
-    check_recipe(cfg, tmp_path, specs, "a" * 64)
+    check_recipe(cfg, tmp_path, specs, {0: "a" * 64})
     with pytest.raises(HarnessError, match=r"1 finished trial\(s\) ran on world recipe aaaaaaaaaaaa\.\.\., this world builds as bbbbbbbbbbbb"):
-        check_recipe(cfg, tmp_path, specs, "b" * 64)
+        check_recipe(cfg, tmp_path, specs, {0: "b" * 64})
 
 
 def test_provenance_line_names_versions_and_recipes(cfg):

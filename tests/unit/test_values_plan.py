@@ -24,7 +24,7 @@ from harness.config.schema import ExperimentConfig
 from harness.core.errors import HarnessError
 
 NOT_RESULT_AFFECTING_SECTIONS = {"name", "controllers", "reference_controller", "video", "analysis"}
-NOT_RESULT_AFFECTING_LEAVES = {("trial", "poses"), ("trial", "repeats"), ("trial", "wall_time_limit_s")}
+NOT_RESULT_AFFECTING_LEAVES = {("trial", "poses"), ("trial", "repeats"), ("trial", "piles"), ("trial", "wall_time_limit_s")}
 
 
 def _literal_values(annotation):
@@ -118,9 +118,10 @@ def test_every_result_affecting_leaf_changes_the_hash_and_no_other_does(world):
     wrong = {p for p in changed if not _result_affecting(p)} | {p for p in unchanged if _result_affecting(p)}
     assert not wrong, f"hash reacts wrongly to {sorted(wrong, key=str)}"
     # the world type can only change from the flat world (the others have fields flat lacks); the
-    # peg layout and its lattice pitch only change together (checked below)
+    # peg layout and its lattice pitch only change together (checked below); the flat world has
+    # one pile only
     lattice = {("world", "layout"), ("world", "lattice_spacing_m")} if world == "peg_array" else set()
-    assert stuck == (set() if world == "flat" else {("world", "type")} | lattice)
+    assert stuck == ({("trial", "piles")} if world == "flat" else {("world", "type")} | lattice)
     if world == "peg_array":
         hexagonal = [
             config_hash(ExperimentConfig.model_validate({"world": {"type": world, "layout": "hexagonal", "lattice_spacing_m": d}}), SPEC)
@@ -130,15 +131,41 @@ def test_every_result_affecting_leaf_changes_the_hash_and_no_other_does(world):
     # the walk saw every section
     assert {p[0] for p in changed} == {"seed", "world", "snake", "controller", "trial"}
     assert {p[0] for p in unchanged} == {"name", "controllers", "reference_controller", "video", "trial", "analysis"}
-    assert NOT_RESULT_AFFECTING_LEAVES <= unchanged and ("video", "camera", "fov_deg") in unchanged
+    assert NOT_RESULT_AFFECTING_LEAVES - ({("trial", "piles")} if world == "flat" else set()) <= unchanged and ("video", "camera", "fov_deg") in unchanged
     assert len(changed) > 60
 
 
 def test_hash_exclusions_are_the_declared_ones():
     assert HASH_EXCLUDE == {
-        "name": True, "controllers": True, "reference_controller": True, "video": True, "analysis": True,
-        "trial": {"poses", "repeats", "wall_time_limit_s"},
+        "name": True, "controllers": True, "variants": True, "reference_controller": True, "video": True,
+        "analysis": True, "trial": {"poses", "repeats", "piles", "wall_time_limit_s"},
     }  # fmt: skip
+
+
+def test_pile_0_keeps_the_one_pile_hash_and_other_piles_differ():
+    one = ExperimentConfig.model_validate({"world": {"type": "rock_pile"}})
+    many = ExperimentConfig.model_validate({"world": {"type": "rock_pile"}, "trial": {"piles": 3}})
+    assert config_hash(many, SPEC) == config_hash(one, SPEC)
+    hashes = {config_hash(many, TrialSpec(trial_id("NC", 0, 0, k), "NC", 0, 0, False, k)) for k in range(3)}
+    assert len(hashes) == 3
+    ids = [s.trial_id for s in plan_trials(many, video=False)]
+    assert ids[0] == "NC_p00_r00" and "NC_pile02_p04_r03" in ids and len(ids) == len(set(ids)) == 3 * 5 * 4 * 4
+
+
+def test_a_variant_trial_is_the_trial_of_its_settings():
+    region = {"lateral": {"absition_scope": "region"}, "dorsal": {"absition_scope": "region"}}
+    base = ExperimentConfig.model_validate({
+        "controllers": ["NC", "DS", "DS_region"],
+        "variants": {"DS_region": {"controller": "DS", "set": {"lateral.absition_scope": "region", "dorsal.absition_scope": "region"}}},
+    })  # fmt: skip
+    plain = ExperimentConfig.model_validate({"controller": region})
+    variant = TrialSpec("DS_region_p00_r00", "DS_region", 0, 0, False)
+    assert config_hash(base, variant) == config_hash(plain, TrialSpec("DS_p00_r00", "DS", 0, 0, False))
+    assert config_hash(base, variant) != config_hash(base, TrialSpec("DS_p00_r00", "DS", 0, 0, False))
+    # the paper's controllers keep the hash of a config without variants
+    assert config_hash(base, SPEC) == config_hash(ExperimentConfig(), SPEC)
+    run_cfg, law = base.for_controller("DS_region")
+    assert law == "DS" and run_cfg.controller.lateral.absition_scope == "region" and run_cfg.variants == {}
 
 
 def test_hash_covers_the_trial_not_its_id_or_video():
