@@ -39,7 +39,7 @@ from harness.sim.calibration import friction_offsets
 from harness.sim.timeseries import load_timeseries
 from harness.sim.trial import run_trial as simulate
 
-INT_COLUMNS = ("pose", "repeat", "world_seed", "record_version", "lateral_switches", "dorsal_switches",
+INT_COLUMNS = ("pile", "pose", "repeat", "world_seed", "record_version", "lateral_switches", "dorsal_switches",
                "self_contact_events", "video_frames")  # fmt: skip
 """trials.csv columns read as (nullable) integers; the text columns are below, every other is a float."""
 TEXT_COLUMNS = ("trial_id", "world", "controller", "status", "reason", "video_file", "video_status", "config_hash",
@@ -71,7 +71,7 @@ def _rows(frame: pd.DataFrame) -> list[dict]:
         velocity = record.get("velocity_bl_per_min")
         rows.append({
             "controller": record["controller"], "pose": int(record["pose"]), "repeat": int(record["repeat"]),
-            "status": record["status"],
+            "pile": int(record["pile"]) if "pile" in record and not pd.isna(record["pile"]) else 0, "status": record["status"],
             "velocity_bl_per_min": float(velocity) if velocity is not None and not pd.isna(velocity) else math.nan,
         })  # fmt: skip
     return rows
@@ -257,18 +257,24 @@ def run_trial(
     repeat: int = 0,
     set: Iterable[str] = (),  # noqa: A002 - the command line's --set
     cache_dir: str | Path | None = None,
+    pile: int = 0,
 ) -> TrialResult:
     """One trial in this process, without a results folder: the same seeds, world, calibration
-    and metrics as that trial of a run of `config`."""
+    and metrics as that trial of a run of `config` (a variant's name runs the variant)."""
 
     cfg = _config(config, set)
     if controller not in cfg.controllers:
         raise HarnessError(f"controller {controller!r}: not among the config's controllers {cfg.controllers}")
-    if not (0 <= pose < cfg.trial.poses and 0 <= repeat < cfg.trial.repeats):
-        raise HarnessError(f"pose {pose}, repeat {repeat}: the config has {cfg.trial.poses} poses and {cfg.trial.repeats} repeats")
+    if not (0 <= pose < cfg.trial.poses and 0 <= repeat < cfg.trial.repeats and 0 <= pile < cfg.trial.piles):
+        raise HarnessError(
+            f"pile {pile}, pose {pose}, repeat {repeat}: the config has {cfg.trial.piles} pile(s), {cfg.trial.poses} poses "
+            f"and {cfg.trial.repeats} repeats"
+        )
     cache = _cache(cache_dir)
-    offsets = friction_offsets(cfg, cache)
-    result = simulate(cfg, controller, pose, trial_seeds(cfg.seed, cfg.world.seed, pose, repeat), (offsets["lateral"], offsets["dorsal"]), cache)
+    run_cfg, law = cfg.for_controller(controller)
+    offsets = friction_offsets(run_cfg, cache)
+    seeds = trial_seeds(cfg.seed, cfg.world.seed, pose, repeat, pile)
+    result = simulate(run_cfg, law, pose, seeds, (offsets["lateral"], offsets["dorsal"]), cache)
     return TrialResult(controller, pose, repeat, result.status, result.reason, dict(result.metrics), result.timeseries)
 
 

@@ -39,6 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--retry-failed", action="store_true", help="rerun trials recorded as failed")
     run.add_argument("--no-trial-plots", action="store_true", help="skip the per-trial absition plots")
     run.add_argument("--no-report", action="store_true", help="do not write the HTML report (DIR/report/index.html) at the end")
+    run.add_argument("--dry-run", action="store_true", help="print the design and trial count, run nothing; with a pilot, the expected half-widths")
     _add_distribution_options(run)
 
     swp = sub.add_parser("sweep", help="run a sweep over config keys", description="Run every point of a sweep file (base experiment x grid x zip of --set keys), all trials through one pool; resumes by default.")
@@ -50,6 +51,11 @@ def _parser() -> argparse.ArgumentParser:
     swp.add_argument("--dry-run", action="store_true", help="print the points and trial counts, run nothing")
     swp.add_argument("--no-report", action="store_true", help="do not write the HTML report (DIR/report/index.html) at the end")
     swp.add_argument("--no-trial-plots", action="store_true", help="skip the per-trial absition plots")
+    for command in (run, swp):
+        command.add_argument("--until-halfwidth", type=float, default=None, metavar="H", help="run in rounds until every compared pair's 95 %% interval has a half-width <= H [BL/min] (with --max-poses or --max-piles)")
+        command.add_argument("--max-poses", type=int, default=None, metavar="N", help="with --until-halfwidth: add poses, up to N per pile")
+        command.add_argument("--max-piles", type=int, default=None, metavar="N", help="with --until-halfwidth: add piles, up to N")
+        command.add_argument("--pilot", type=Path, default=None, metavar="DIR", help="with --dry-run: a results folder whose trials give the variance components (default: results/<name> when it has trials)")
     _add_distribution_options(swp)
 
     rep = sub.add_parser(
@@ -190,18 +196,53 @@ def cmd_validate(args) -> int:
     return 2 if bad else 0
 
 
+def _target(args):
+    """The --until-halfwidth target (precision.Target), or None. With --dry-run, the half-width
+    is the planning target and needs no cap."""
+    from harness.experiment.precision import parse_target  # light: scipy, the tables
+
+    if args.dry_run and args.until_halfwidth is not None and args.max_poses is None and args.max_piles is None:
+        return parse_target(args.until_halfwidth, 1, None)
+    return parse_target(args.until_halfwidth, args.max_poses, args.max_piles)
+
+
+def _pilot(args, default: Path) -> Path:
+    """The --pilot folder, or the default results folder when it holds trials."""
+    if args.pilot is not None:
+        if not args.pilot.is_dir():
+            raise HarnessError(f"--pilot {args.pilot}: no such results folder")
+        return args.pilot
+    if (default / "trials.csv").exists():
+        return default
+    raise HarnessError(f"--dry-run: {default} has no trials to plan from; give a pilot with --pilot DIR")
+
+
 def cmd_run(args) -> int:
     cfg = load_experiment(args.config, args.overrides)
     _check_world(cfg, args.config)
+    target = _target(args)
+    out = args.out if args.out is not None else Path("results") / cfg.name
+    if args.dry_run:
+        trial = cfg.trial
+        print(f"{cfg.name}: {trial.piles} pile(s) x {trial.poses} poses x {trial.repeats} repeats x {len(cfg.controllers)} controllers = "
+              f"{trial.piles * trial.poses * trial.repeats * len(cfg.controllers)} trials of {trial.duration_s:g} s")  # fmt: skip
+        if args.pilot is not None or args.until_halfwidth is not None:  # plan from a pilot
+            from harness.experiment.until import plan_text
+
+            print(plan_text(cfg, _pilot(args, out), args.until_halfwidth), end="")
+        return 0
+    if args.pilot is not None:
+        raise HarnessError("--pilot: only with --dry-run")
     distribution = _distribution(args)
     _start_workers_early(args)
     from harness.experiment.batch import run_batch  # heavy: PyBullet, OpenCV, matplotlib
+    from harness.experiment.until import run_batch_until
 
-    out = args.out if args.out is not None else Path("results") / cfg.name
-    code = run_batch(
-        cfg, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
-        retry_failed=args.retry_failed, cache_dir=_cache_dir(args), plots=not args.no_trial_plots, **distribution,
+    options = dict(
+        workers=args.workers, video=not args.no_video, fresh=args.fresh, retry_failed=args.retry_failed,
+        cache_dir=_cache_dir(args), plots=not args.no_trial_plots, **distribution,
     )  # fmt: skip
+    code = run_batch(cfg, out, **options) if target is None else run_batch_until(cfg, out, target, **options)
     return _finish(args, out, code)
 
 
@@ -220,17 +261,26 @@ def cmd_sweep(args) -> int:
 
     sweep = load_sweep(args.sweep)
     distribution = _distribution(args)
+    target = _target(args)
+    out = args.out if args.out is not None else Path("results") / sweep.name
     if args.dry_run:
         print(describe(sweep), end="")
+        if args.pilot is not None or args.until_halfwidth is not None:  # plan from a pilot
+            from harness.experiment.until import sweep_plan_text
+
+            print(sweep_plan_text(sweep, _pilot(args, out), args.until_halfwidth), end="")
         return 0
+    if args.pilot is not None:
+        raise HarnessError("--pilot: only with --dry-run")
     _start_workers_early(args)
     from harness.experiment.sweep import run_sweep  # heavy: PyBullet, OpenCV, matplotlib
+    from harness.experiment.until import run_sweep_until
 
-    out = args.out if args.out is not None else Path("results") / sweep.name
-    code = run_sweep(
-        sweep, out, workers=args.workers, video=not args.no_video, fresh=args.fresh,
-        cache_dir=_cache_dir(args), plots=not args.no_trial_plots, **distribution,
+    options = dict(
+        workers=args.workers, video=not args.no_video, fresh=args.fresh, cache_dir=_cache_dir(args),
+        plots=not args.no_trial_plots, **distribution,
     )  # fmt: skip
+    code = run_sweep(sweep, out, **options) if target is None else run_sweep_until(sweep, out, target, **options)
     return _finish(args, out, code)
 
 

@@ -95,8 +95,8 @@ class Sweep:
 
 
 def trial_count(cfg: ExperimentConfig) -> int:
-    """Trials of one experiment: poses x repeats x controllers."""
-    return cfg.trial.poses * cfg.trial.repeats * len(cfg.controllers)
+    """Trials of one experiment: piles x poses x repeats x controllers."""
+    return cfg.trial.piles * cfg.trial.poses * cfg.trial.repeats * len(cfg.controllers)
 
 
 def override_text(key: str, value: Any) -> str:
@@ -329,10 +329,11 @@ def describe(sweep: Sweep) -> str:
         rows = len(next(iter(sweep.zipped.values())))
         lines.append(f"  zip:  {', '.join(sweep.zipped)} ({rows} rows)")
     width = max(len(p.point_id) for p in sweep.points)
-    lines.append(f"  {'point':<{width}}  trials (poses x repeats x controllers)")
+    piles = any(p.config.trial.piles > 1 for p in sweep.points)
+    lines.append(f"  {'point':<{width}}  trials ({'piles x ' if piles else ''}poses x repeats x controllers)")
     for p in sweep.points:
         trial = p.config.trial
         lines.append(
-            f"  {p.point_id:<{width}}  {p.trials} ({trial.poses} x {trial.repeats} x {len(p.config.controllers)})"
+            f"  {p.point_id:<{width}}  {p.trials} ({f'{trial.piles} x ' if piles else ''}{trial.poses} x {trial.repeats} x {len(p.config.controllers)})"
         )
     return "\n".join(lines) + "\n"

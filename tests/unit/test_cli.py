@@ -64,6 +64,16 @@ CASES = [
     ("set_section_to_scalar", _setup_set_section_scalar, "flat.yaml: trial: expected a mapping of fields, got 5"),
     ("run_pegs_do_not_fit", _setup_pegs_do_not_fit, "pegs_do_not_fit.yaml: world.density_per_m2: 64 pegs requested"),
     ("run_start_outside_pile", _setup_start_outside_pile, "start_outside_pile.yaml: world.start_region: spans x"),
+    ("until_without_cap", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--until-halfwidth", "0.05"], "--max-poses N or --max-piles N"),
+    ("until_negative", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--until-halfwidth", "-1", "--max-poses", "9"], "--until-halfwidth -1.0: must be a positive number"),
+    ("cap_without_until", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--max-poses", "9"], "--max-poses/--max-piles: only with --until-halfwidth"),
+    ("until_piles_on_flat", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--until-halfwidth", "0.05", "--max-piles", "4"], "--max-piles: flat runs on flat ground, which has one pile"),
+    ("until_with_shard", lambda tmp: ["run", PEGS, "--out", str(tmp / "never"), "--until-halfwidth", "0.05", "--max-poses", "9", "--shard", "0/2"], "--until-halfwidth: not with --shard"),
+    ("until_cap_below_design", lambda tmp: ["run", PEGS, "--out", str(tmp / "never"), "--until-halfwidth", "0.05", "--max-poses", "3"], "--max-poses 3: peg_array already has 5 poses"),
+    ("pilot_without_dry_run", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--pilot", str(tmp)], "--pilot: only with --dry-run"),
+    ("dry_run_no_pilot", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--dry-run", "--until-halfwidth", "0.05"], "has no trials to plan from; give a pilot with --pilot DIR"),
+    ("dry_run_pilot_missing", lambda tmp: ["run", FLAT, "--dry-run", "--pilot", str(tmp / "nowhere")], "--pilot {tmp}/nowhere: no such results folder"),
+    ("dry_run_pilot_no_trials", lambda tmp: ["run", FLAT, "--dry-run", "--pilot", str(tmp)], "--pilot {tmp}: no trials.csv"),
 ]
 
 
