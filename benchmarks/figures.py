@@ -1335,7 +1335,15 @@ def results_markdown(f: Figures, info: dict[str, str]) -> str:
     notes = missed_notes(rows)
     if notes:
         head += ["### Targets missed: by how much, and what dominates", ""] + [f"- {note}" for note in notes] + [""]
-    return "\n".join(head) + "\n" + details(f) + "\n"
+    return "\n".join(head) + "\n" + details(f) + "\n" + plugin_section()
+
+
+PLUGIN_RESULTS = BENCH_DIR / "plugin_results.md"
+
+
+def plugin_section() -> str:
+    """Figure 6, written by `plugin_bench.py` (a plug-in controller's cost), carried over."""
+    return "\n" + PLUGIN_RESULTS.read_text(encoding="utf-8") if PLUGIN_RESULTS.exists() else ""
 
 
 # ------------------------------------------------------------------------------- setup ---

@@ -14,6 +14,8 @@ from typing import Annotated, Any, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from harness.core import plugins
+from harness.core.errors import HarnessError
 from harness.core.names import CONTROLLERS, ControllerName
 
 
@@ -548,11 +550,12 @@ class ExperimentConfig(Strict):
             return self.reference_controller
         return "NC" if "NC" in self.controllers else self.controllers[0]
 
-    def for_controller(self, name: str) -> tuple["ExperimentConfig", ControllerName]:
-        """(the config a trial of controller `name` runs with, the paper's controller it runs): the
-        config itself for NC, NDC, PDC and DS; for a variant, this config with the variant's
-        controller fields set (and no variants)."""
-        if name in CONTROLLERS:
+    def for_controller(self, name: str) -> tuple["ExperimentConfig", str]:
+        """(the config a trial of controller `name` runs with, the controller it runs): the
+        config itself and the name for NC, NDC, PDC, DS and a plug-in; for a variant, this
+        config with the variant's controller fields set (and no variants) and its paper
+        controller."""
+        if name not in self.variants:  # the paper's, or a plug-in (which runs as itself)
             return self, name  # type: ignore[return-value]
         variant = self.variants[name]
         return self.model_copy(update={"controller": _varied(self.controller, variant.set), "variants": {}}), variant.controller
@@ -571,11 +574,18 @@ class ExperimentConfig(Strict):
                 _varied(self.controller, variant.set)
             except (ValueError, ValidationError) as exc:
                 raise ValueError(f"variants.{name}.set: {_first_error(exc)}") from None
-        unknown = [c for c in self.controllers if c not in CONTROLLERS and c not in self.variants]
+        unknown = [c for c in self.controllers if c not in CONTROLLERS and c not in self.variants and not plugins.is_plugin_name(c)]
         if unknown:
             raise ValueError(
-                f"controllers: {', '.join(unknown)}: not one of {', '.join(CONTROLLERS)} and not a name in variants"
+                f"controllers: {', '.join(unknown)}: not one of {', '.join(CONTROLLERS)}, not a name in variants and "
+                "not a plug-in (module:Class, or an entry point of harness.controllers)"
             )
+        for name in self.controllers:
+            if name not in CONTROLLERS and name not in self.variants:
+                try:
+                    plugins.version_of(name)
+                except HarnessError as exc:
+                    raise ValueError(f"controllers: {exc}") from None
         if self.reference_controller is not None and self.reference_controller not in self.controllers:
             raise ValueError(
                 f"reference_controller: must be one of controllers {self.controllers} (got {self.reference_controller})"

@@ -41,6 +41,7 @@ from harness.config.schema import ExperimentConfig, VideoConfig
 from harness.core.atomic import atomic_write_json, atomic_write_npz, atomic_write_text, read_json
 from harness.core.errors import HarnessError
 from harness.core.names import CONTROLLERS
+from harness.core.plugins import search_path, use_search_path
 from harness.core.seeds import trial_seeds, world_seed
 from harness.experiment.executors import TRIAL_PRELOAD, JobFailed, SerialExecutor, current_node, make_executor, start_workers_early
 from harness.experiment.lock import FolderLock, folder_exclusive
@@ -66,7 +67,8 @@ RECYCLE_EVERY = 4
 # ----------------------------------------------------------------------------- worker side ---
 def _run_one(job: tuple, progress=None) -> dict:
     """Worker entry: run one trial, write its folder, return its record. Never raises."""
-    cfg_data, spec, out_dir, offsets, cache_dir, plots, code = job
+    cfg_data, spec, out_dir, offsets, cache_dir, plots, code, paths = job
+    use_search_path(paths)  # the parent's current directory and PYTHONPATH, where plug-ins live
     cfg = ExperimentConfig.model_validate(cfg_data)
     trial_dir = Path(out_dir) / "trials" / spec.trial_id
     return execute_trial(cfg, spec, trial_dir, offsets, Path(cache_dir) if cache_dir else None, plots, progress, code)
@@ -140,7 +142,7 @@ def execute_trial(
         return record
     atomic_write_npz(trial_dir / "timeseries.npz", result.timeseries.to_arrays())
     plot_error = None
-    if plots:
+    if plots and law in CONTROLLERS:  # a plug-in has no absition to plot
         try:
             absition_plot(result.timeseries, run_cfg, law, trial_dir / "absition.png", title=spec.trial_id)
         except Exception as exc:  # a plot failure must not lose the trial
@@ -386,7 +388,8 @@ def trial_jobs(
     cfg_data = cfg.model_dump(mode="json")
     by_controller = setup["offsets_by_controller"]
     cache = str(cache_dir) if cache_dir else None
-    return [(cfg_data, spec, str(out_dir), by_controller[spec.controller], cache, plots, code) for spec in specs]
+    paths = search_path()
+    return [(cfg_data, spec, str(out_dir), by_controller[spec.controller], cache, plots, code, paths) for spec in specs]
 
 
 def locked_tables(out_dir: Path, cfg: ExperimentConfig) -> dict:

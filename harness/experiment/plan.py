@@ -17,7 +17,9 @@ from typing import Sequence, TypeVar
 from harness.config.load import canonical_hash, load_experiment
 from harness.config.schema import ExperimentConfig
 from harness.core.atomic import read_json
+from harness.core import plugins
 from harness.core.errors import HarnessError
+from harness.core.names import CONTROLLERS
 
 RECORD_VERSION = 4
 """The version of the trial records this code writes; records of another version are not
@@ -91,8 +93,16 @@ def manifest_name(shard: Shard | None) -> str:
 
 
 def trial_id(controller: str, pose: int, repeat: int, pile: int = 0) -> str:
-    """`DS_p03_r01`; on a pile other than 0, `DS_pile02_p03_r01`."""
-    return f"{controller}_p{pose:02d}_r{repeat:02d}" if pile == 0 else f"{controller}_pile{pile:02d}_p{pose:02d}_r{repeat:02d}"
+    """`DS_p03_r01`; on a pile other than 0, `DS_pile02_p03_r01`; a plug-in's `module:Class` as
+    `module_Class` (a folder name)."""
+    name = re.sub(r"[^A-Za-z0-9_-]", "_", controller)
+    return f"{name}_p{pose:02d}_r{repeat:02d}" if pile == 0 else f"{name}_pile{pile:02d}_p{pose:02d}_r{repeat:02d}"
+
+
+def hashed_controller(law: str) -> str:
+    """The controller's part of a trial's hash: the paper's name, or a plug-in's name and its
+    declared version (`name@version`)."""
+    return law if law in CONTROLLERS else f"{law}@{plugins.version_of(law)}"
 
 
 def config_hash(cfg: ExperimentConfig, spec: TrialSpec, version: int = RECORD_VERSION) -> str:
@@ -101,7 +111,7 @@ def config_hash(cfg: ExperimentConfig, spec: TrialSpec, version: int = RECORD_VE
     its paper controller in the config it runs with; the pile enters only when it is not 0."""
     run_cfg, law = cfg.for_controller(spec.controller)
     payload = run_cfg.model_dump(mode="json", exclude=HASH_EXCLUDE)
-    keyed = {"v": version, "cfg": payload, "controller": law, "pose": spec.pose, "repeat": spec.repeat}
+    keyed = {"v": version, "cfg": payload, "controller": hashed_controller(law), "pose": spec.pose, "repeat": spec.repeat}
     return canonical_hash(keyed if spec.pile == 0 else {**keyed, "pile": spec.pile})
 
 

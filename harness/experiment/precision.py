@@ -21,16 +21,23 @@ earlier rounds are the first trials of the grown design, and a rerun of the same
 resumes: it repeats the same rounds on finished trials and goes on where it stopped.
 
 The predicted half-width of a design of K piles x P poses x R repeats, from the components
-(`stats.VarianceComponents`) of a pilot or of the round:
+(`stats.VarianceComponents`: s_pile, s_pose, s_repeat) of a pilot or of the round. For the t
+interval, Student's quantile over the top-level clusters times the standard error of the mean:
 
-    var = s_pose^2 / P + s_repeat^2 / (P R)                            one pile (the pile is fixed)
-    var = s_pile^2 / K + s_pose^2 / (K P) + s_repeat^2 / (K P R)       several piles
-    half-width = q sqrt(var)
+    one pile (the pile is fixed):  t(0.975, P - 1) sqrt((s_pose^2 + s_repeat^2 / R) / P)
+    several piles:                 t(0.975, K - 1) sqrt((s_pile^2 + s_pose^2 / P + s_repeat^2 / (P R)) / K)
 
-with n the top-level clusters (P, or K), q = 1.96 sqrt((n - 1) / n) for the percentile
-bootstrap (its resampled mean has the plug-in variance) and q = t(0.975, n - 1) for the t
-interval. Components that a design cannot estimate (one repeat: no s_repeat; one pile: no
-s_pile) count as 0; the pile level is then unknown, and said so.
+For the percentile bootstrap, 1.96 times the standard deviation of the resampled mean. Each
+stage of the multi-stage bootstrap resamples its level's spread again (with the plug-in factor
+1 - 1/n), so lower levels count more than once:
+
+    one pile:      v = (1 - 1/P) (s_pose^2 + s_repeat^2 / R) / P + (1 - 1/R) s_repeat^2 / (P R)
+    several piles: v = (1 - 1/K) (s_pile^2 + s_pose^2 / P + s_repeat^2 / (P R)) / K
+                       + (1 - 1/P) (s_pose^2 + s_repeat^2 / R) / (K P) + (1 - 1/R) s_repeat^2 / (K P R)
+
+(which is why the interval over piles is conservative: results/statistics/COVERAGE.md).
+Components that a design cannot estimate (one repeat: no s_repeat; one pile: no s_pile) count
+as 0; the pile level is then unknown, and said so.
 """
 
 from __future__ import annotations
@@ -121,27 +128,30 @@ def _zero(x: float) -> float:
     return x if math.isfinite(x) else 0.0
 
 
-def quantile(n_top: int, method: str) -> float:
-    """q of a 95 % interval over n_top top-level clusters (see the module docstring)."""
+Z95 = 1.959963984540054
+"""The standard normal's 97.5 % quantile."""
+
+
+def predicted_halfwidth(comp: VarianceComponents, piles: int, poses: float, repeats: int, method: str) -> float:
+    """The expected half-width of a design (see the module docstring); poses may be inf."""
+    s_pile2, s_pose2, s_repeat2 = _zero(comp.s_pile) ** 2, _zero(comp.s_pose) ** 2, _zero(comp.s_repeat) ** 2
+    k, p, r = piles, poses, repeats
+    n_top = k if k > 1 else p
     if n_top < 2:
         return math.inf
+    within = s_pose2 + s_repeat2 / r  # the variance of a pose's mean
     if method == "t":
-        return float(sps.t.ppf(0.975, n_top - 1))
-    return 1.959963984540054 * math.sqrt((n_top - 1) / n_top)
-
-
-def predicted_halfwidth(comp: VarianceComponents, piles: int, poses: int, repeats: int, method: str) -> float:
-    """The expected half-width of a design (see the module docstring)."""
-    s_pile, s_pose, s_repeat = _zero(comp.s_pile), _zero(comp.s_pose), _zero(comp.s_repeat)
-    var = s_pose**2 / poses + s_repeat**2 / (poses * repeats)
-    if piles > 1:
-        var = s_pile**2 / piles + var / piles
-    return quantile(piles if piles > 1 else poses, method) * math.sqrt(var)
+        var = within / p if k == 1 else (s_pile2 + within / p) / k
+        return float(sps.t.ppf(0.975, n_top - 1)) * math.sqrt(var)
+    var = (1 - 1 / p) * within / p + (1 - 1 / r) * s_repeat2 / (p * r)
+    if k > 1:
+        var = (1 - 1 / k) * (s_pile2 + within / p) / k + var / k
+    return Z95 * math.sqrt(var)
 
 
 def pile_floor(comp: VarianceComponents, piles: int, method: str) -> float:
     """The half-width that the pile level alone leaves over `piles` piles, with infinitely many poses."""
-    return quantile(piles, method) * _zero(comp.s_pile) / math.sqrt(piles)
+    return predicted_halfwidth(comp, piles, math.inf, 1, method)
 
 
 def needed_size(comp: VarianceComponents, design: tuple[int, int, int], level: Level, target: float, method: str, limit: int = 10_000) -> int | None:

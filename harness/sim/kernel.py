@@ -75,19 +75,9 @@ class Layout:
         return HEAD + 4 * self.joints + self.law_floats
 
 
-def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law_fp, law_ip, law_f, law_i, sent, rates, log_f, log_i):  # pragma: no cover (compiled)
-    """One control step's numbers (module docstring). Returns (centroid x, y, z, top link speed,
-    farthest planar distance of a centre, lowest centre z, max |q|, max |qd|, a sum of all the
-    state's numbers) for the stability check.
-
-    t: the step's time k dt [s], logged; law_t: the law's own clock [s] (`LawState.t`, a sum of
-    dt's, which the law's windows run on); reading: base (BASE), q (N), qd (N), tau_motor (N) as
-    PyBullet gave them; chain (4, N + 1):
-    `Chain`'s joint_x (N, padded), lateral (N, padded), centre_x, com_x; scalars: (dt, slew step
-    [rad], joint limit [rad], sensor alpha); flags: bit 0 the sensor is primed, bit 1 it has
-    noise; noise: this reading's noise (N,). In place: estimate (tau_ext), law_f and law_i (the
-    law's state), sent and rates (the command, from `sent`, the set-points sent last step), row
-    k of log_f and log_i."""
+def sense(k, t, reading, chain, scalars, flags, bias, estimate, noise, law_f, law_i, sent, log_f, log_i):  # pragma: no cover (compiled)
+    """Parts 1-3 of a control step (module docstring): the links' motion, the torque sensor into
+    `estimate` (tau_ext), and row k of the log. Returns what `step` returns."""
     n = bias.size
     m = n + 1
     centres, coms, speeds = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
@@ -116,8 +106,30 @@ def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law
         row[HEAD + 4 * n + i] = flat_f[i]
     for i in range(flat_i.size):
         log_i[k, i] = flat_i[i]
+    return cx, cy, cz, top, farthest, lowest, q_max, qd_max, total
+
+
+sense = njit(cache=True)(sense)  # a call, not a decorator: mutmut skips decorated functions (tests/MUTATION.md)
+
+
+def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law_fp, law_ip, law_f, law_i, sent, rates, log_f, log_i):  # pragma: no cover (compiled)
+    """One control step's numbers (module docstring). Returns (centroid x, y, z, top link speed,
+    farthest planar distance of a centre, lowest centre z, max |q|, max |qd|, a sum of all the
+    state's numbers) for the stability check.
+
+    t: the step's time k dt [s], logged; law_t: the law's own clock [s] (`LawState.t`, a sum of
+    dt's, which the law's windows run on); reading: base (BASE), q (N), qd (N), tau_motor (N) as
+    PyBullet gave them; chain (4, N + 1):
+    `Chain`'s joint_x (N, padded), lateral (N, padded), centre_x, com_x; scalars: (dt, slew step
+    [rad], joint limit [rad], sensor alpha); flags: bit 0 the sensor is primed, bit 1 it has
+    noise; noise: this reading's noise (N,). In place: estimate (tau_ext), law_f and law_i (the
+    law's state), sent and rates (the command, from `sent`, the set-points sent last step), row
+    k of log_f and log_i."""
+    cx, cy, cz, top, farthest, lowest, q_max, qd_max, total = sense(
+        k, t, reading, chain, scalars, flags, bias, estimate, noise, law_f, law_i, sent, log_f, log_i
+    )
     dt = scalars[0]
-    f, i_new, theta = step_arrays(law_fp, law_ip, n, law_f, law_i, law_t, dt, estimate)
+    f, i_new, theta = step_arrays(law_fp, law_ip, bias.size, law_f, law_i, law_t, dt, estimate)
     law_f[:] = f
     law_i[:] = i_new
     previous = sent.copy()

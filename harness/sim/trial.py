@@ -36,10 +36,11 @@ from harness.config.schema import ExperimentConfig
 from harness.control import compliance as law
 from harness.control.build import controller_params
 from harness.control.compiled import CompiledLaw
-from harness.core.names import EMPTY_SLOT
+from harness.control.plugins import Sensed, build_plugin, robot_of
+from harness.core.names import CONTROLLERS, EMPTY_SLOT
 from harness.core.seeds import TrialSeeds
 from harness.robot.sensing import TorqueSensor
-from harness.robot.snake import Snake
+from harness.robot.snake import Snake, slew_limit
 from harness.sim import kernel
 from harness.sim.metrics import contact_forces, read_contacts, score, stability_problem
 from harness.sim.scene import Scene, build_scene, lay_snake, start_pose
@@ -115,7 +116,10 @@ def run_trial(
     wall0 = time.perf_counter()
     duration = cfg.trial.duration_s if duration_s is None else duration_s
     dt = 1.0 / cfg.trial.control_rate_hz
-    params = controller_params(cfg.snake, cfg.controller, controller, dt, offsets)
+    plugin = None
+    if controller not in CONTROLLERS:  # a plug-in: the NC law's state layout, never stepped
+        plugin = build_plugin(controller, cfg, robot_of(cfg.snake, dt))
+    params = controller_params(cfg.snake, cfg.controller, "NC" if plugin is not None else controller, dt, offsets)
     # The robot is laid straight along its heading and the gait starts from there at t = 0 (the
     # servos' speed limit ramps it in). Laying it in the serpenoid's shape instead made the
     # flat-ground speed depend on the wave's phase at t = 0 (0.32 or 0.67 body lengths in 20 s
@@ -131,7 +135,7 @@ def run_trial(
         sent = settle_robot(cfg, scene, q0, dt)
         if observer is not None:
             observer.start(scene, controller)
-        status, reason, ts = _control_loop(cfg, scene, params, sensor, sent, duration, dt, wall0, observer, progress)
+        status, reason, ts = _control_loop(cfg, scene, params, sensor, sent, duration, dt, wall0, observer, progress, plugin)
         video_summary = observer.close() if observer is not None else None
         metrics = score(ts, cfg, time.perf_counter() - wall0)
         pose_record = {**pose.as_record(), "base_heading": start.base.heading}
@@ -166,13 +170,17 @@ def _control_loop(
     wall0: float,
     observer: TrialObserver | None,
     progress: Callable[[float, float], None] | None,
+    plugin=None,
 ) -> tuple[str, str | None, TrialSeries]:
-    """(status, reason, time series up to the last logged step)."""
+    """(status, reason, time series up to the last logged step). `plugin`: a plug-in controller
+    (`harness.control.plugins`) stepped instead of the compiled law (`plugin_step`)."""
     client, snake = scene.client, scene.snake
     n = snake.n_joints
     compiled = CompiledLaw.of(params)
     law_state = compiled.init()
     law_f, law_i = law_state.floats.copy(), law_state.ints.copy()
+    if plugin is not None:  # no law state: every window slot empty
+        law_f[:], law_i[:] = 0.0, -1
     steps = int(round(duration / dt))
     layout = kernel.Layout(n, law_f.size, law_i.size)
     log_f = np.zeros((steps + 1, layout.width))
@@ -190,7 +198,8 @@ def _control_loop(
     contact_points, step_simulation = client.getContactPoints, client.stepSimulation
     read_joints, base_pose, base_velocity = client.getJointStates, client.getBasePositionAndOrientation, client.getBaseVelocity
     robot, joints, ground = snake.body_id, snake.joint_indices, scene.world.ground_id
-    send, next_noise, compiled_step = snake.send, sensor.next_noise, kernel.step
+    send, next_noise = snake.send, sensor.next_noise
+    compiled_step = kernel.step if plugin is None else plugin_step(plugin, n)
     law_fp, law_ip = compiled.fp, compiled.ip
     width = compiled.slot_width
     clock = time.perf_counter
@@ -253,6 +262,23 @@ def _control_loop(
     for series in (ts.lateral, ts.dorsal):
         series.mode[series.window_id < 0] = EMPTY_SLOT
     return status, reason, ts
+
+
+def plugin_step(plugin, n: int) -> Callable:
+    """`kernel.step`'s signature for a plug-in controller: the kernel's sensing and log row
+    (`kernel.sense`), the plug-in's `step(Sensed)`, then the same slew limit into the command.
+    Set-points that are not N finite numbers fail the trial with the plug-in named."""
+    name = type(plugin).__qualname__
+
+    def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law_fp, law_ip, law_f, law_i, sent, rates, log_f, log_i):
+        out = kernel.sense(k, t, reading, chain, scalars, flags, bias, estimate, noise, law_f, law_i, sent, log_f, log_i)
+        theta = np.asarray(plugin.step(Sensed(reading[kernel.BASE : kernel.BASE + n].copy(), estimate.copy(), t)), dtype=float)
+        if theta.shape != (n,) or not np.all(np.isfinite(theta)):
+            raise ValueError(f"controller {name}: step returned {theta.shape} set-points{'' if theta.shape != (n,) else ' with NaN or inf'}, need {n} finite numbers")
+        slew_limit(theta, sent.copy(), scalars[1], scalars[2], scalars[0], sent, rates)
+        return out
+
+    return step
 
 
 def robot_points(points: Sequence[tuple], robot: int) -> list[tuple]:

@@ -48,7 +48,7 @@ EXPECTED = {
     "reference_not_run.yaml": "reference_controller: must be one of controllers ['NC', 'DS'] (got PDC)",
     "tab_indent.yaml": "line 3: invalid YAML",
     "top_level_list.yaml": "top level must be a mapping",
-    "unknown_controller.yaml": "controllers: XYZ: not one of NC, NDC, PDC, DS and not a name in variants",
+    "unknown_controller.yaml": "controllers: XYZ: not one of NC, NDC, PDC, DS, not a name in variants and not a plug-in",
     "unknown_top_key.yaml": "controler: unknown key",
     "unknown_video_format.yaml": "video.format: must be one of",
     "unknown_world_type.yaml": "world.type: unknown world type 'lava_lake'",

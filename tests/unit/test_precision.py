@@ -11,7 +11,7 @@ import pytest
 from harness.config.schema import ExperimentConfig
 from harness.core.errors import HarnessError
 from harness.experiment.precision import (
-    PointRound, Target, check_target, decide, needed_size, parse_target, pile_floor, predicted_halfwidth, quantile,
+    PointRound, Target, check_target, decide, needed_size, parse_target, pile_floor, predicted_halfwidth,
     read_point, resized, run_until,
 )  # fmt: skip
 from harness.experiment.stats import VarianceComponents
@@ -48,14 +48,32 @@ def test_a_target_names_its_level():
 def test_predicted_halfwidth_one_pile_and_over_piles():
     c = comp(s_pile=0.2)
     one = predicted_halfwidth(c, 1, 5, 4, "percentile")
-    assert math.isclose(one, 1.959963984540054 * math.sqrt(4 / 5) * math.sqrt(0.05**2 / 5 + 0.1**2 / 20))
+    assert math.isclose(one, 1.959963984540054 * math.sqrt(0.8 * (0.05**2 + 0.1**2 / 4) / 5 + 0.75 * 0.1**2 / 20))
     many = predicted_halfwidth(c, 4, 5, 4, "t")
     from scipy import stats
 
     assert math.isclose(many, stats.t.ppf(0.975, 3) * math.sqrt(0.2**2 / 4 + 0.05**2 / 20 + 0.1**2 / 80))
+    boot = predicted_halfwidth(c, 4, 5, 4, "percentile")
+    v = 0.75 * (0.2**2 + 0.05**2 / 5 + 0.1**2 / 20) / 4 + (0.8 * (0.05**2 + 0.1**2 / 4) / 5 + 0.75 * 0.1**2 / 20) / 4
+    assert math.isclose(boot, 1.959963984540054 * math.sqrt(v))
     # one pile ignores the pile level (the pile is fixed); unknown levels count as 0
     assert predicted_halfwidth(comp(s_pile=5.0), 1, 5, 4, "t") == predicted_halfwidth(comp(), 1, 5, 4, "t")
-    assert quantile(1, "t") == math.inf
+    assert predicted_halfwidth(comp(), 1, 1, 4, "t") == math.inf
+    assert math.isclose(pile_floor(c, 4, "t"), stats.t.ppf(0.975, 3) * 0.2 / 2)
+
+
+def test_the_percentile_prediction_matches_the_bootstrap():
+    from harness.experiment.intervals import percentile
+
+    rng = np.random.default_rng(1)
+    for k, p, r, s_pile, s_pose, s_rep in [(1, 5, 4, 0.0, 0.05, 0.12), (4, 5, 4, 0.03, 0.05, 0.12)]:
+        widths = []
+        for _ in range(200):
+            d = rng.normal(0, s_pile, (k, 1, 1)) + rng.normal(0, s_pose, (k, p, 1)) + rng.normal(0, s_rep, (k, p, r))
+            low, high = percentile(d, rng, 1000)
+            widths.append((high - low) / 2)
+        expected = predicted_halfwidth(VarianceComponents(k, p, r, s_pile, s_pose, s_rep), k, p, r, "percentile")
+        assert abs(np.mean(widths) / expected - 1) < 0.08
 
 
 def test_needed_size_is_the_smallest_that_reaches_the_target():

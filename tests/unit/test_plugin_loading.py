@@ -1,0 +1,123 @@
+"""Finding plug-in controllers by name (harness/core/plugins.py) and what the config and the plan
+make of them, simulator-free."""
+
+from __future__ import annotations
+
+import pytest
+
+from harness.config.schema import ExperimentConfig
+from harness.control.plugins import PaperController, Robot, Sensed, controller_class, robot_of
+from harness.core import plugins
+from harness.core.errors import HarnessError
+from harness.experiment.plan import TrialSpec, config_hash, trial_id
+
+GOOD = '''
+import numpy as np
+
+class Still:
+    version = "2"
+    def __init__(self, config, robot):
+        self.n = robot.n_joints
+    def step(self, sensed):
+        return np.zeros(self.n)
+
+class NoStep:
+    pass
+
+class BadVersion:
+    version = 3
+    def step(self, sensed):
+        return None
+
+def function():
+    pass
+'''
+
+
+@pytest.fixture()
+def lab(tmp_path, monkeypatch):
+    (tmp_path / "mylab_ctrl.py").write_text(GOOD)
+    (tmp_path / "broken_ctrl.py").write_text("raise RuntimeError('boom at import')\n")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_a_dotted_path_from_the_current_directory(lab):
+    cls = plugins.resolve("mylab_ctrl:Still")
+    assert cls.__name__ == "Still" and plugins.version_of("mylab_ctrl:Still") == "2"
+    assert controller_class("mylab_ctrl:Still") is cls and controller_class("DS") is PaperController
+
+
+@pytest.mark.parametrize(
+    "name, message",
+    [
+        ("nowhere_ctrl:Still", "cannot load it (ModuleNotFoundError"),
+        ("mylab_ctrl:Missing", "cannot load it (AttributeError"),
+        ("mylab_ctrl:NoStep", "not a class with a step(sensed) method"),
+        ("mylab_ctrl:function", "not a class with a step(sensed) method"),
+        ("broken_ctrl:Still", "cannot load it (RuntimeError: boom at import)"),
+        ("no_such_entry_point", "no such plug-in"),
+    ],
+)
+def test_what_cannot_be_loaded_is_one_line(lab, name, message):
+    with pytest.raises(HarnessError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        plugins.resolve(name)
+
+
+def test_a_version_is_a_string(lab):
+    with pytest.raises(HarnessError, match="version must be a string"):
+        plugins.version_of("mylab_ctrl:BadVersion")
+
+
+def test_the_config_checks_plugins_at_load(lab):
+    cfg = ExperimentConfig.model_validate({"controllers": ["NC", "mylab_ctrl:Still"]})
+    assert cfg.for_controller("mylab_ctrl:Still") == (cfg, "mylab_ctrl:Still")
+    with pytest.raises(ValueError, match="controllers: controller nowhere_ctrl:X: cannot load it"):
+        ExperimentConfig.model_validate({"controllers": ["NC", "nowhere_ctrl:X"]})
+    with pytest.raises(ValueError, match="not a plug-in"):
+        ExperimentConfig.model_validate({"controllers": ["NC", "Wiggle"]})
+
+
+def test_a_plugin_trial_hashes_its_name_and_version(lab, tmp_path):
+    cfg = ExperimentConfig.model_validate({"controllers": ["NC", "mylab_ctrl:Still"]})
+    spec = TrialSpec(trial_id("mylab_ctrl:Still", 0, 0), "mylab_ctrl:Still", 0, 0, False)
+    assert spec.trial_id == "mylab_ctrl_Still_p00_r00"
+    before = config_hash(cfg, spec)
+    assert before != config_hash(cfg, TrialSpec("NC_p00_r00", "NC", 0, 0, False))
+    (tmp_path / "mylab_ctrl.py").write_text(GOOD.replace('version = "2"', 'version = "3"'))
+    import importlib
+    import sys
+
+    importlib.reload(sys.modules["mylab_ctrl"])
+    assert config_hash(cfg, spec) != before
+    # the paper's controllers keep their hashes beside a plug-in
+    assert config_hash(cfg, TrialSpec("NC_p00_r00", "NC", 0, 0, False)) == config_hash(ExperimentConfig(), TrialSpec("NC_p00_r00", "NC", 0, 0, False))
+
+
+def test_the_paper_controller_through_the_protocol_is_the_compiled_law():
+    cfg = ExperimentConfig()
+    robot = robot_of(cfg.snake, 1 / 60)
+    assert isinstance(robot, Robot) and robot.n_joints == 16 and robot.lateral_joints == tuple(range(0, 16, 2))
+    ds = PaperController(cfg, robot, "DS")
+    import numpy as np
+
+    from harness.control.build import controller_params
+    from harness.control.compiled import CompiledLaw
+
+    law = CompiledLaw.of(controller_params(cfg.snake, cfg.controller, "DS", 1 / 60))
+    state = law.init()
+    tau = np.linspace(-1, 1, 16)
+    for k in range(5):
+        state, expected = law.step(state, tau)
+        assert np.array_equal(ds.step(Sensed(np.zeros(16), tau, k / 60)), expected)
+
+
+def test_workers_get_the_parents_search_path(monkeypatch, tmp_path):
+    monkeypatch.setenv("PYTHONPATH", f"{tmp_path / 'a'}:{tmp_path / 'b'}")
+    monkeypatch.chdir(tmp_path)
+    assert plugins.search_path() == [str(tmp_path), str(tmp_path / "a"), str(tmp_path / "b")]
+    import sys
+
+    monkeypatch.setattr(sys, "path", ["x"])
+    plugins.use_search_path(plugins.search_path())
+    assert sys.path == [str(tmp_path), str(tmp_path / "a"), str(tmp_path / "b"), "x"]
