@@ -39,6 +39,10 @@ def lab(tmp_path, monkeypatch):
     (tmp_path / "mylab_ctrl.py").write_text(GOOD)
     (tmp_path / "broken_ctrl.py").write_text("raise RuntimeError('boom at import')\n")
     monkeypatch.chdir(tmp_path)
+    import sys
+
+    for name in ("mylab_ctrl", "broken_ctrl"):  # each test imports its own copy
+        monkeypatch.delitem(sys.modules, name, raising=False)
     return tmp_path
 
 
@@ -121,3 +125,18 @@ def test_workers_get_the_parents_search_path(monkeypatch, tmp_path):
     monkeypatch.setattr(sys, "path", ["x"])
     plugins.use_search_path(plugins.search_path())
     assert sys.path == [str(tmp_path), str(tmp_path / "a"), str(tmp_path / "b"), "x"]
+
+
+def test_an_entry_point_names_a_plugin(lab, monkeypatch):
+    info = lab / "mylab-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: mylab\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[harness.controllers]\nstill = mylab_ctrl:Still\n")
+    import sys
+
+    monkeypatch.syspath_prepend(str(lab))
+    assert plugins.is_plugin_name("still") and not plugins.is_plugin_name("wobble")
+    assert plugins.resolve("still").__name__ == "Still" and plugins.version_of("still") == "2"
+    cfg = ExperimentConfig.model_validate({"controllers": ["NC", "still"]})
+    assert config_hash(cfg, TrialSpec("still_p00_r00", "still", 0, 0, False)) != config_hash(cfg, TrialSpec("NC_p00_r00", "NC", 0, 0, False))
+    assert "mylab_ctrl" in sys.modules
