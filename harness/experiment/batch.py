@@ -34,7 +34,9 @@ import subprocess
 import sys
 import time
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from harness.config.load import dump_resolved
 from harness.config.schema import ExperimentConfig, VideoConfig
@@ -401,6 +403,104 @@ def locked_tables(out_dir: Path, cfg: ExperimentConfig) -> dict:
         raise HarnessError(f"{out_dir}: cannot write the tables ({exc.strerror or exc}); trials are kept") from exc
 
 
+@dataclass(frozen=True)
+class PointRun:
+    """One experiment of a run or a sweep: its label (a sweep's point id; "" for a run), its
+    config and its folder."""
+
+    point_id: str
+    cfg: ExperimentConfig
+    folder: Path
+
+
+def run_points(
+    points: list[PointRun],
+    out_dir: Path,
+    tables: Callable[[], dict],
+    top_manifest: Callable[[dict, int, int, int], dict] | None = None,
+    before_jobs: Callable[[], None] | None = None,
+    workers: int | None = None,
+    video: bool = True,
+    fresh: bool = False,
+    retry_failed: bool = False,
+    cache_dir: Path | None = None,
+    plots: bool = True,
+    executor: str = "local",
+    ray_address: str | None = None,
+    shard: Shard | None = None,
+    executor_instance=None,
+) -> int:
+    """The one path of `harness run` and `harness sweep`: plan every point's trials (or one
+    shard's), check the folders, build the worlds and calibrate, then under the lock of
+    `out_dir`: write each point's resolved config and manifest, run the unfinished trials on one
+    executor, write the tables (`tables()`: {"markdown", "counts", "point_counts", "failed"}) and
+    finish the manifests. A run is one point whose folder is `out_dir`, its manifest the run's;
+    a sweep (`top_manifest(common, planned, skipped, to_run)`) adds its own manifest in
+    `out_dir`. `executor_instance`, when given, is used (and left open). Returns 0 when every
+    trial in the tables is ok, else 1."""
+    started = now_text()
+    out_dir = Path(out_dir)
+    workers = max(1, workers or os.cpu_count() or 1)
+    planned = [(point, spec) for point in points for spec in plan_trials(point.cfg, video)]
+    mine = planned if shard is None else shard.select(planned)
+    owned = {point.point_id: [spec for owner, spec in mine if owner is point] for point in points}
+    if not fresh:
+        for point in points:
+            check_same_experiment(point.cfg, point.folder)
+            check_record_versions(point.cfg, point.folder, owned[point.point_id])
+    if executor_instance is None:
+        start_workers_early(executor, workers)
+    setups = {point.point_id: prepare_experiment(point.cfg, cache_dir) for point in points}
+    if not fresh:
+        for point in points:
+            check_recipe(point.cfg, point.folder, owned[point.point_id], pile_recipes(setups[point.point_id]["world_info"]))
+    with FolderLock(out_dir, shard):
+        if before_jobs is not None:
+            before_jobs()
+        common = common_manifest(started, workers, shard)
+        code = code_provenance()
+        jobs, manifests, labels = [], {}, {}
+        for point in points:
+            specs = owned[point.point_id]
+            prepare_folder(point.cfg, point.folder, fresh, None if shard is None else specs)
+            todo = unfinished_trials(point.cfg, specs, point.folder, retry_failed)
+            manifests[point.point_id] = run_manifest(point.cfg, setups[point.point_id], common, len(specs), len(todo))
+            atomic_write_json(point.folder / manifest_name(shard), manifests[point.point_id])
+            jobs += trial_jobs(point.cfg, todo, point.folder, setups[point.point_id], cache_dir, plots, code)
+            if point.point_id:
+                labels.update({config_hash(point.cfg, spec): f"{point.point_id}/{spec.trial_id}" for spec in todo})
+        skipped = len(mine) - len(jobs)
+        if skipped:
+            log.info("resume: %d of %d trials already finished, %d to run", skipped, len(mine), len(jobs))
+        top = top_manifest(common, len(mine), skipped, len(jobs)) if top_manifest is not None else None
+        if top is not None:
+            top["executor"] = {"kind": executor, "workers": workers, "address": ray_address}
+            atomic_write_json(out_dir / manifest_name(shard), top)
+
+        wall0 = time.perf_counter()
+        made = None if executor_instance is not None else make_executor_for(executor, workers, ray_address, len(jobs))
+        try:
+            described = run_jobs(jobs, executor_instance or made, Progress(len(mine), skipped, labels), out_dir)
+        finally:
+            if made is not None:
+                made.close()
+        table = tables()
+        finished, wall = now_text(), time.perf_counter() - wall0
+        for point in points:
+            manifest = manifests[point.point_id]
+            manifest.update(finished=finished, executor=described if top is None else (described or top["executor"]))
+            if top is None:
+                manifest["wall_s"] = wall
+            manifest["trials"].update(table["point_counts"].get(point.point_id, {}))
+            atomic_write_json(point.folder / manifest_name(shard), manifest)
+        if top is not None:
+            top.update(finished=finished, wall_s=wall, executor=described or top["executor"])
+            top["trials"].update(table["counts"])
+            atomic_write_json(out_dir / manifest_name(shard), top)
+    print(table["markdown"])
+    return report_failed(table["failed"])
+
+
 def run_batch(
     cfg: ExperimentConfig,
     out_dir: Path,
@@ -414,45 +514,19 @@ def run_batch(
     ray_address: str | None = None,
     shard: Shard | None = None,
 ) -> int:
-    """Run every trial of cfg (or of one shard) into out_dir. Returns the exit code: 0 all ok,
-    1 some failed."""
-    started = now_text()
+    """Run every trial of cfg (or of one shard) into out_dir: `run_points` with one point.
+    Returns the exit code: 0 all ok, 1 some failed."""
     out_dir = Path(out_dir)
-    workers = max(1, workers or os.cpu_count() or 1)
-    planned = plan_trials(cfg, video)
-    specs = planned if shard is None else shard.select(planned)
-    if not fresh:
-        check_same_experiment(cfg, out_dir)
-        check_record_versions(cfg, out_dir, specs)
-    start_workers_early(executor, workers)
-    setup = prepare_experiment(cfg, cache_dir)
-    if not fresh:
-        check_recipe(cfg, out_dir, specs, pile_recipes(setup["world_info"]))
-    with FolderLock(out_dir, shard):
-        prepare_folder(cfg, out_dir, fresh, None if shard is None else specs)
-        todo = unfinished_trials(cfg, specs, out_dir, retry_failed)
-        skipped = len(specs) - len(todo)
-        if skipped:
-            log.info("resume: %d of %d trials already finished, %d to run", skipped, len(specs), len(todo))
-        manifest = run_manifest(cfg, setup, common_manifest(started, workers, shard), len(specs), len(todo))
-        manifest_path = out_dir / manifest_name(shard)
-        atomic_write_json(manifest_path, manifest)
 
-        jobs = trial_jobs(cfg, todo, out_dir, setup, cache_dir, plots, code_provenance())
-        wall0 = time.perf_counter()
-        executor_used = make_executor_for(executor, workers, ray_address, len(jobs))
-        try:
-            manifest["executor"] = run_jobs(jobs, executor_used, Progress(len(specs), skipped), out_dir)
-        finally:
-            if executor_used is not None:
-                executor_used.close()
+    def tables() -> dict:
         table = locked_tables(out_dir, cfg)
-        manifest["finished"] = now_text()
-        manifest["wall_s"] = time.perf_counter() - wall0
-        manifest["trials"].update(table["counts"])
-        atomic_write_json(manifest_path, manifest)
-    print(table["markdown"])
-    return report_failed(table["failed"])
+        return {**table, "point_counts": {"": table["counts"]}}
+
+    return run_points(
+        [PointRun("", cfg, out_dir)], out_dir, tables, workers=workers, video=video, fresh=fresh,
+        retry_failed=retry_failed, cache_dir=cache_dir, plots=plots, executor=executor, ray_address=ray_address,
+        shard=shard,
+    )  # fmt: skip
 
 
 def report_failed(failed: list[tuple[str, str]]) -> int:

@@ -31,36 +31,17 @@ import io
 import json
 import logging
 import math
-import os
-import time
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from harness.config.load import load_experiment
-from harness.core.atomic import atomic_write_json, atomic_write_text
+from harness.core.atomic import atomic_write_text
 from harness.core.errors import HarnessError
-from harness.experiment.batch import (
-    pile_recipes,
-    Progress,
-    code_provenance,
-    common_manifest,
-    make_executor_for,
-    now_text,
-    prepare_experiment,
-    prepare_folder,
-    report_failed,
-    run_jobs,
-    run_manifest,
-    trial_jobs,
-    unfinished_trials,
-)
-from harness.experiment.executors import start_workers_early
-from harness.experiment.lock import FolderLock, folder_exclusive
-from harness.experiment.plan import (
-    Shard, check_recipe, check_record_versions, check_same_experiment, config_hash, manifest_name, plan_trials,
-)  # fmt: skip
+from harness.experiment.batch import PointRun, run_points
+from harness.experiment.lock import folder_exclusive
+from harness.experiment.plan import Shard
 from harness.experiment.plots import FOREST_FILE, forest_plot, sweep_plot
 from harness.experiment.stats import METHOD_NOTE
 from harness.experiment.sweep_spec import Sweep
@@ -130,71 +111,28 @@ def run_sweep(
     executor_instance=None,
 ) -> int:
     """Run every trial of every point (or of one shard) into out_dir, then write the point and
-    sweep tables. `executor_instance`, when given, is used (and left open) instead of making one
+    sweep tables: `batch.run_points` over the points, with the sweep's resolved file and
+    manifest. `executor_instance`, when given, is used (and left open) instead of making one
     from `executor`. Returns 0 when every trial in the tables is ok, else 1."""
-    started = now_text()
     out_dir = Path(out_dir)
-    workers = max(1, workers or os.cpu_count() or 1)
-    planned = [(point, spec) for point in sweep.points for spec in plan_trials(point.config, video)]
-    mine = planned if shard is None else shard.select(planned)
-    if not fresh:
-        for point in sweep.points:
-            check_same_experiment(point.config, point_dir(out_dir, point.point_id))
-            check_record_versions(point.config, point_dir(out_dir, point.point_id), [s for o, s in mine if o is point])
-    if executor_instance is None:
-        start_workers_early(executor, workers)
-    setups = {point.point_id: prepare_experiment(point.config, cache_dir) for point in sweep.points}
-    if not fresh:
-        for point in sweep.points:
-            recipes = pile_recipes(setups[point.point_id]["world_info"])
-            check_recipe(point.config, point_dir(out_dir, point.point_id), [s for o, s in mine if o is point], recipes)
-    with FolderLock(out_dir, shard):
-        atomic_write_text(out_dir / SWEEP_FILE, resolved_sweep_text(sweep))
-        common = common_manifest(started, workers, shard)
-        code = code_provenance()
-        jobs, point_manifests, labels = [], {}, {}
-        for point in sweep.points:
-            folder = point_dir(out_dir, point.point_id)
-            specs = [spec for owner, spec in mine if owner is point]
-            prepare_folder(point.config, folder, fresh, None if shard is None else specs)
-            todo = unfinished_trials(point.config, specs, folder, retry_failed=False)
-            point_manifests[point.point_id] = run_manifest(point.config, setups[point.point_id], common, len(specs), len(todo))
-            atomic_write_json(folder / manifest_name(shard), point_manifests[point.point_id])
-            jobs += trial_jobs(point.config, todo, folder, setups[point.point_id], cache_dir, plots, code)
-            labels.update({config_hash(point.config, spec): f"{point.point_id}/{spec.trial_id}" for spec in todo})
-        skipped = len(mine) - len(jobs)
-        if skipped:
-            log.info("resume: %d of %d trials already finished, %d to run", skipped, len(mine), len(jobs))
-        manifest = {
-            "sweep": sweep.name,
-            **common,
-            "points": len(sweep.points),
-            "trials": {"planned": len(mine), "skipped_finished": skipped, "to_run": len(jobs)},
-            "executor": {"kind": executor, "workers": workers, "address": ray_address},
-        }
-        manifest_path = out_dir / manifest_name(shard)
-        atomic_write_json(manifest_path, manifest)
+    points = [PointRun(point.point_id, point.config, point_dir(out_dir, point.point_id)) for point in sweep.points]
 
-        wall0 = time.perf_counter()
-        made = None if executor_instance is not None else make_executor_for(executor, workers, ray_address, len(jobs))
-        try:
-            described = run_jobs(jobs, executor_instance or made, Progress(len(mine), skipped, labels), out_dir)
-        finally:
-            if made is not None:
-                made.close()
-        manifest["executor"] = described or manifest["executor"]
+    def manifest(common: dict, planned: int, skipped: int, to_run: int) -> dict:
+        return {
+            "sweep": sweep.name, **common, "points": len(sweep.points),
+            "trials": {"planned": planned, "skipped_finished": skipped, "to_run": to_run},
+        }  # fmt: skip
+
+    def tables() -> dict:
         with folder_exclusive(out_dir):
-            tables = write_sweep_tables(out_dir)
-        manifest["finished"] = now_text()
-        manifest["wall_s"] = time.perf_counter() - wall0
-        manifest["trials"].update(tables["counts"])
-        atomic_write_json(manifest_path, manifest)
-        for point_id, point_manifest in point_manifests.items():
-            point_manifest.update(finished=manifest["finished"], executor=manifest["executor"])
-            point_manifest["trials"].update(tables["point_counts"].get(point_id, {}))
-            atomic_write_json(point_dir(out_dir, point_id) / manifest_name(shard), point_manifest)
-    print(tables["markdown"])
-    return report_failed(tables["failed"])
+            return write_sweep_tables(out_dir)
+
+    return run_points(
+        points, out_dir, tables, top_manifest=manifest,
+        before_jobs=lambda: atomic_write_text(out_dir / SWEEP_FILE, resolved_sweep_text(sweep)),
+        workers=workers, video=video, fresh=fresh, cache_dir=cache_dir, plots=plots, executor=executor,
+        ray_address=ray_address, shard=shard, executor_instance=executor_instance,
+    )  # fmt: skip
 
 
 # --------------------------------------------------------------------------------- tables ---
@@ -238,7 +176,7 @@ def write_sweep_tables(out_dir: Path, plot: bool = True) -> dict:
     out_dir = Path(out_dir)
     resolved = read_resolved_sweep(out_dir)
     keys = [str(k) for k in resolved["keys"]]
-    point_rows, trial_rows, failed, point_counts, plotted = [], [], [], {}, []
+    point_rows, trial_rows, failed, point_counts = [], [], [], {}
     for point in resolved["points"]:
         point_id, values = str(point["id"]), point.get("values") or {}
         folder = point_dir(out_dir, point_id)
