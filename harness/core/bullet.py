@@ -13,6 +13,7 @@ import importlib.util
 import logging
 import os
 import sys
+from dataclasses import dataclass
 from typing import Any
 
 
@@ -87,8 +88,47 @@ def new_client(physics_rate_hz: float) -> bullet_client.BulletClient:
 # ------------------------------------------------------------------------- renderer set-up ---
 RENDERER_TINY = "tiny"
 RENDERER_EGL = "egl"
+RENDERER_AUTO = "auto"
+RENDERER_GL = "gl"
 EGL_PLUGIN_MODULE = "eglRenderer"
 EGL_PLUGIN_POSTFIX = "_eglRendererPlugin"
+
+
+@dataclass(frozen=True)
+class RendererPlan:
+    """What `video.renderer` asks for, decided once (`plan_renderer`) and carried out in two
+    places: the PyBullet renderer when the client is made (`prepare_renderer`: before any body,
+    because the EGL plugin draws only bodies made after it loads), and the frame source once the
+    scene is built (`harness.experiment.render.frame_source`). What ran, and why, is recorded in
+    trial.json (`video.renderer`) and the log."""
+
+    pybullet: str
+    """PyBullet's renderer for the client: "tiny" (CPU TinyRenderer) or "egl" (the EGL plugin)"""
+    opengl: bool
+    """draw the frames with the harness's OpenGL renderer (`harness.experiment.glrender`)"""
+    warn: bool
+    """a fallback from what was asked is a warning (the config named it), else an info line"""
+    reason: str | None
+    """why the OpenGL renderer is not tried although the config allows it, else None"""
+
+
+def plan_renderer(choice: str, moving_obstacles: bool) -> RendererPlan:
+    """The decision table of `video.renderer` (its description in `config/schema.py`):
+
+    auto: the OpenGL renderer (falls back to TinyRenderer, with an info line, when no EGL context
+    can be made); gl: the same, the fallback a warning; tiny: PyBullet's TinyRenderer; egl:
+    PyBullet's EGL plugin (TinyRenderer, with a warning, when it cannot load). A world whose
+    obstacles move (loose rocks) is drawn by PyBullet's renderer under auto and gl, because the
+    OpenGL renderer draws obstacles where they were built."""
+    if choice not in (RENDERER_AUTO, RENDERER_GL, RENDERER_TINY, RENDERER_EGL):
+        raise ValueError(f"unknown video.renderer {choice!r}")
+    wants_gl = choice in (RENDERER_AUTO, RENDERER_GL)
+    reason = (
+        "the OpenGL renderer draws obstacles where they were built, and these can move; using PyBullet's renderer"
+        if wants_gl and moving_obstacles else None
+    )  # fmt: skip
+    pybullet_renderer = RENDERER_EGL if choice == RENDERER_EGL else RENDERER_TINY
+    return RendererPlan(pybullet_renderer, wants_gl and not moving_obstacles, choice in (RENDERER_GL, RENDERER_EGL), reason)
 
 
 def prepare_renderer(client: Any, cfg: Any) -> str:
@@ -98,7 +138,7 @@ def prepare_renderer(client: Any, cfg: Any) -> str:
     draws bodies created after it loads. Any failure to use EGL logs one warning and falls
     back to "tiny".
     """
-    if cfg.renderer != RENDERER_EGL:
+    if plan_renderer(cfg.renderer, moving_obstacles=False).pybullet != RENDERER_EGL:
         return RENDERER_TINY
     try:
         if client.getNumBodies() > 0:

@@ -2,8 +2,9 @@
 
 Pieces, each usable without the others:
 
-- The renderer itself is chosen when the scene is built (`harness.core.bullet.prepare_renderer`:
-  the EGL plugin draws only bodies created after it is loaded).
+- Which renderer draws is decided once, by `harness.core.bullet.plan_renderer` (the table of
+  `video.renderer`), and carried out when the scene is built (`prepare_renderer`: the EGL plugin
+  draws only bodies created after it is loaded) and here (`frame_source`).
 - `FollowCamera` low-pass filters the robot's geometric centre in simulated time and turns the
   filtered target (or a fixed overview point) into view and projection matrices.
 - `FrameRenderer` calls `getCameraImage` into a preallocated BGR buffer (OpenCV's channel order);
@@ -24,15 +25,13 @@ import cv2
 import numpy as np
 
 from harness.config.schema import CameraConfig, VideoConfig
-from harness.core.bullet import RENDERER_TINY, pybullet, renderer_flag
+from harness.core.bullet import RENDERER_GL, RENDERER_TINY, plan_renderer, pybullet, renderer_flag
 from harness.core.names import MODE_NC, MODE_NDC, MODE_PDC
 from harness.experiment.glrender import GLRenderer, RendererUnavailable, egl_problem
 from harness.worlds.kind import kind_of
 
 log = logging.getLogger(__name__)
 
-RENDERER_AUTO = "auto"
-RENDERER_GL = "gl"
 
 
 NEAR_PLANE_M = 0.02
@@ -196,7 +195,7 @@ def check_renderer(videos: Sequence[VideoConfig]) -> str | None:
     the OpenGL renderer and no EGL context can be made here, warn once (the trials fall back to
     PyBullet's TinyRenderer, in worker processes where their own log lines are not seen) and
     return the reason; None when no check is needed or EGL works."""
-    if not any(v.enabled and v.renderer in (RENDERER_AUTO, RENDERER_GL) for v in videos):
+    if not any(v.enabled and plan_renderer(v.renderer, moving_obstacles=False).opengl for v in videos):
         return None
     problem = egl_problem()
     if problem is not None:
@@ -216,15 +215,15 @@ def frame_source(scene: Any, cfg: VideoConfig, ground_half_size_m: float, thread
     The OpenGL renderer draws the world as built, so a world whose obstacles move during a
     trial (loose rocks, `freeze: false`) is drawn by PyBullet's renderer, which sees them
     where they are (a warning for "gl")."""
-    if cfg.renderer in (RENDERER_AUTO, RENDERER_GL) and kind_of(scene.world.config).moving_obstacles(scene.world.config):
-        (log.warning if cfg.renderer == RENDERER_GL else log.info)(
-            "the OpenGL renderer draws obstacles where they were built, and these can move; using PyBullet's renderer"
-        )
-    elif cfg.renderer in (RENDERER_AUTO, RENDERER_GL):
+    plan = plan_renderer(cfg.renderer, kind_of(scene.world.config).moving_obstacles(scene.world.config))
+    say = log.warning if plan.warn else log.info
+    if plan.reason is not None:
+        say(plan.reason)
+    elif plan.opengl:
         try:
             gl = GLRenderer(cfg.width, cfg.height, threads=threads)
         except RendererUnavailable as exc:
-            (log.warning if cfg.renderer == RENDERER_GL else log.info)("OpenGL renderer unavailable (%s); using TinyRenderer", exc)
+            say("OpenGL renderer unavailable (%s); using TinyRenderer", exc)
         else:
             try:
                 gl.set_world(scene.world.recipe, ground_half_size_m)

@@ -335,3 +335,30 @@ def test_smoothing_is_a_first_order_low_pass() -> None:
     assert targets[10, 0] == pytest.approx(1 - math.exp(-1.0), abs=1e-9)
     assert np.all(np.diff(targets[:, 0]) >= 0)
     assert np.array_equal(smooth_targets(times, centroids, 0.0), centroids)
+
+
+@pytest.mark.parametrize(
+    "choice, moving, pybullet_renderer, opengl, warn, has_reason",
+    [
+        ("auto", False, "tiny", True, False, False),
+        ("auto", True, "tiny", False, False, True),
+        ("gl", False, "tiny", True, True, False),
+        ("gl", True, "tiny", False, True, True),
+        ("tiny", False, "tiny", False, False, False),
+        ("tiny", True, "tiny", False, False, False),
+        ("egl", False, "egl", False, True, False),
+        ("egl", True, "egl", False, True, False),
+    ],
+)
+def test_the_renderer_is_decided_in_one_table(choice, moving, pybullet_renderer, opengl, warn, has_reason):
+    from harness.core.bullet import plan_renderer
+
+    plan = plan_renderer(choice, moving)
+    assert (plan.pybullet, plan.opengl, plan.warn, plan.reason is not None) == (pybullet_renderer, opengl, warn, has_reason)
+
+
+def test_an_unknown_renderer_is_refused():
+    from harness.core.bullet import plan_renderer
+
+    with pytest.raises(ValueError, match="unknown video.renderer"):
+        plan_renderer("vulkan", False)
