@@ -132,3 +132,40 @@ def test_dry_run_plans_from_a_pilot(two_piles, capsys):
     for pair in ("DS - NC", "DS_region - NC", "DS_region - DS"):
         assert f"  {pair}: pilot s_pile " in out
     assert "expected half-width" in out and "for 0.05:" in out
+
+
+SWEEP = f"""
+name: precise
+base: {ROOT / "configs" / "flat.yaml"}
+set:
+  controllers: [NC, PDC]
+  trial.duration_s: 1.5
+  trial.settle_s: 0.3
+  trial.poses: 1
+  trial.repeats: 2
+  video.enabled: false
+  controller.calibration.duration_s: 4.0
+  controller.calibration.transient_s: 1.0
+grid:
+  controller.lateral.stiffness: [4.0, 8.0]
+"""
+
+
+def test_a_sweep_grows_every_point_alike_and_stops_at_the_cap(tmp_path, cache_dir, capsys):
+    sweep = tmp_path / "precise.yaml"
+    sweep.write_text(SWEEP)
+    out = tmp_path / "sweep"
+    argv = ["sweep", str(sweep), "--out", str(out), "--workers", "2", "--no-report", "--no-trial-plots",
+            "--until-halfwidth", "0.000001", "--max-poses", "2"]  # fmt: skip
+    assert main(argv) == 0
+    precision = json.loads((out / "manifest.json").read_text())["precision"]
+    assert precision["stopped"] == "cap" and [r["poses"] for r in precision["rounds"]] == [1, 2]
+    assert len(precision["rounds"][-1]["halfwidths"]) == 2  # PDC - NC at both points
+    assert all(name.endswith(": PDC - NC") for name in precision["rounds"][-1]["halfwidths"])
+    for point in (out / "points").iterdir():
+        assert len(_rows(point / "trials.csv")) == 2 * 2 * 2
+    assert "precision: cap:" in capsys.readouterr().out
+    # planning a sweep from its own folder
+    assert main(["sweep", str(sweep), "--out", str(out), "--dry-run", "--until-halfwidth", "0.05"]) == 0
+    text = capsys.readouterr().out
+    assert text.count("  PDC - NC: pilot s_pile unknown") == 2 and "expected half-width" in text
