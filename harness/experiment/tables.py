@@ -45,6 +45,12 @@ PAIRED_COLUMNS = [
 """Columns of the paired comparison with the reference, in summary.csv and points.csv."""
 PAIRS_FILE = "pairs.csv"
 """The further comparisons of `analysis.pairs` (written only when there are some)."""
+COMPONENTS_FILE = "components.csv"
+"""The variance components of every comparison over several piles (written only then)."""
+COMPONENT_COLUMNS = [
+    "controller", "reference", "piles", "poses_per_pile", "repeats_per_pose", "s_pile", "s_pose", "s_repeat",
+    "share_pile", "share_pose", "share_repeat",
+]  # fmt: skip
 
 
 def trial_columns(rows: list[dict]) -> list[str]:
@@ -393,6 +399,19 @@ def pairs_csv_text(summary: dict) -> str:
     return buffer.getvalue()
 
 
+def components_csv_text(summary: dict) -> str:
+    """components.csv: one row per comparison over several piles (`COMPONENT_COLUMNS`)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(COMPONENT_COLUMNS)
+    for (a, b), v in summary["components"].items():
+        if v is None:
+            writer.writerow([a, b, 0] + [""] * (len(COMPONENT_COLUMNS) - 3))
+            continue
+        writer.writerow([a, b, v.piles] + [_fmt(x) for x in (v.poses_per_pile, v.repeats_per_pose, v.s_pile, v.s_pose, v.s_repeat, *v.shares())])
+    return buffer.getvalue()
+
+
 def thrust_markdown(summary: dict) -> list[str]:
     """What pushed the robot, per controller (nothing when no trial has the thrust metric)."""
     rows = summary["controllers"]
@@ -450,6 +469,8 @@ def write_tables(out_dir: Path, cfg=None, plot: bool = True) -> dict:
     atomic_write_text(out_dir / "summary.md", markdown)
     if summary["pairs"]:
         atomic_write_text(out_dir / PAIRS_FILE, pairs_csv_text(summary))
+    if summary["components"]:
+        atomic_write_text(out_dir / COMPONENTS_FILE, components_csv_text(summary))
     if plot:
         velocity_plot(rows, summary, out_dir / "fig5_velocity.png", title)
         forest_plot([(f"controller - {summary['reference']}, paired", forest_rows(summary))], out_dir / FOREST_FILE, title)

@@ -241,3 +241,18 @@ def test_templates_ship_as_package_data(repo_root: Path) -> None:
     assert sorted(p.name for p in (repo_root / "harness/experiment/report/templates").glob("*.html")) == [
         "base.html", "macros.html", "run.html", "sweep.html", "trial.html",
     ]  # fmt: skip
+
+
+def test_a_design_over_piles_shows_its_further_pairs_and_variance_components(repo_root: Path, tmp_path: Path) -> None:
+    """The committed region run (4 piles, a variant, a further pair): its report shows the per-pile
+    columns, the further pairs and the variance components, and links their CSVs."""
+    copy = tmp_path / "region"
+    shutil.copytree(repo_root / "results" / "region" / "run", copy, ignore=shutil.ignore_patterns("trials", "report"))
+    assert main(["--cache-dir", str(tmp_path / "cache"), "report", str(copy)]) == 0
+    page = _Links()
+    page.feed((copy / "report" / "index.html").read_text(encoding="utf-8"))
+    assert "pile 0 [BL/min]" in page.headers["summary-table"]
+    assert len(page.text) and "Further pairs (" in "".join(page.text) and "Variance components over piles" in "".join(page.text)
+    assert page.headers["pairs-table"][:3] == ["controller", "reference", "pairs"]
+    assert page.headers["components-table"][:3] == ["controller", "reference", "piles"]
+    assert "../pairs.csv" in page.links and "../components.csv" in page.links

@@ -40,6 +40,7 @@ from harness.core.paths import default_cache_dir
 from harness.experiment.compare import compare_runs, read_runs, write_comparison
 from harness.experiment.plots import FOREST_FILE, absition_plot
 from harness.experiment.report.figures import mode_timeline_plot, path_plot
+from harness.experiment.tables import COMPONENTS_FILE, PAIRS_FILE
 from harness.sim.timeseries import TrialSeries, load_timeseries
 from harness.worlds import WorldRecipe, world_recipe
 
@@ -141,6 +142,8 @@ def column_label(key: str) -> str:
         return COLUMN_LABELS[key]
     if key.startswith("pose_") and key[5:].isdigit():
         return f"pose {key[5:]} {BL}"
+    if key.startswith("pile_") and key[5:].isdigit():
+        return f"pile {key[5:]} {BL}"
     return key
 
 
@@ -260,6 +263,17 @@ def _summary_table(run: _Run) -> Table:
     table = Table(list(run.summary_columns))
     for row in run.summary_rows:
         table.rows.append([_cell(row.get(c)) for c in run.summary_columns])
+    return table
+
+
+def _csv_table(path: Path) -> Table | None:
+    """A table of a CSV the tables wrote (pairs.csv, components.csv); None when it is absent."""
+    if not path.is_file():
+        return None
+    columns, rows = _read_csv(path)
+    table = Table(columns)
+    for row in rows:
+        table.rows.append([_cell(row.get(c)) for c in columns])
     return table
 
 
@@ -391,7 +405,10 @@ def write_run_report(folder: Path, cache_dir: Path | None = None, sweep_name: st
     manifest = dict(run.manifest or {})
     if isinstance(manifest.get("argv"), list):
         manifest["argv"] = " ".join(str(a) for a in manifest["argv"])
-    files = [n for n in ("trials.csv", "summary.csv", "summary.md", "manifest.json", "config.resolved.yaml") if (folder / n).is_file()]
+    files = [
+        n for n in ("trials.csv", "summary.csv", "summary.md", PAIRS_FILE, COMPONENTS_FILE, "manifest.json", "config.resolved.yaml")
+        if (folder / n).is_file()
+    ]  # fmt: skip
     comparison = _comparison_page(folder, report_dir)
     index = report_dir / INDEX
     _render(
@@ -399,6 +416,7 @@ def write_run_report(folder: Path, cache_dir: Path | None = None, sweep_name: st
         root="", title=run.name, run_name=run.name, summary=_summary_table(run),
         fig5=_href("..", "fig5_velocity.png") if (folder / "fig5_velocity.png").is_file() else None, comparison=comparison,
         forest=_href("..", FOREST_FILE) if (folder / FOREST_FILE).is_file() else None,
+        further=_csv_table(folder / PAIRS_FILE), components=_csv_table(folder / COMPONENTS_FILE),
         trials=_trial_table(run, set(ids)), failed=failed, absent=len(absent), manifest=_flatten(manifest), config_text=run.config_text,
         files=[(n, _href("..", n)) for n in files], counts=_counts(run.trial_rows),
         sweep=(sweep_name, _href("..", "..", "..", REPORT_DIR, INDEX)) if sweep_name is not None else None,
