@@ -43,10 +43,11 @@ from harness.experiment.batch import PointRun, run_points
 from harness.experiment.lock import folder_exclusive
 from harness.experiment.plan import Shard
 from harness.experiment.plots import FOREST_FILE, forest_plot, sweep_plot
-from harness.experiment.stats import METHOD_NOTE
+from harness.experiment.stats import METHOD_NOTE, PILES_METHOD_NOTE
 from harness.experiment.sweep_spec import Sweep
 from harness.experiment.tables import (
     PAIRED_COLUMNS,
+    PILES_T_NOTE,
     T_NOTE,
     trial_columns,
     paired_cells,
@@ -199,7 +200,8 @@ def write_sweep_tables(out_dir: Path, plot: bool = True) -> dict:
             comparison = s["paired"]
             point_rows.append(
                 {"point_id": point_id, "values": values, "controller": name, "summary": s, "comparison": comparison,
-                 "reference": summary["reference"], "interval": summary["interval"]}
+                 "reference": summary["reference"], "interval": summary["interval"], "level": summary["level"],
+                 "pairs": summary["pairs"] if name == next(iter(summary["controllers"])) else []}
             )  # fmt: skip
     if not point_rows:
         raise HarnessError(f"{out_dir}: no point of the sweep has trials yet")
@@ -270,9 +272,17 @@ def sweep_markdown(title: str, keys: list[str], point_rows: list[dict], n_points
         cells += [_two(s["mean"]), _two(s["std"]), _two(s["pose_spread"]), f"{s['n_ok']}/{s['n_failed']}"]
         cells += paired_markdown_cells(r["comparison"])
         lines.append("| " + " | ".join(cells) + " |")
+    further = [(r["point_id"], c) for r in point_rows for c in r.get("pairs", [])]
+    if further:
+        lines += ["", "Further pairs (`analysis.pairs`):", "", "| point | pair | difference [95 % CI] | wins/pairs |", "|---|---|---|---:|"]
+        lines += [f"| {pid} | {c.controller} - {c.reference} | {paired_markdown_cells(c)[0]} | {c.wins}/{c.paired_n} |" for pid, c in further]
     intervals = {r["interval"] for r in point_rows}
-    lines += ["", METHOD_NOTE + (T_NOTE if intervals == {"t"} else "" if intervals == {"percentile"} else
-                                 " Points differ in their interval method (`analysis.interval`): each point's summary.md says which."), ""]  # fmt: skip
+    levels = {r.get("level", "pose") for r in point_rows}
+    note, t_note = (PILES_METHOD_NOTE, PILES_T_NOTE) if levels == {"pile"} else (METHOD_NOTE, T_NOTE)
+    if len(levels) > 1:
+        note += " Some points are designs over several piles: their summary.md says how their intervals are made."
+    lines += ["", note + (t_note if intervals == {"t"} else "" if intervals == {"percentile"} else
+                          " Points differ in their interval method (`analysis.interval`): each point's summary.md says which."), ""]  # fmt: skip
     controllers = []
     for r in point_rows:
         if r["controller"] != r["reference"] and r["controller"] not in controllers:

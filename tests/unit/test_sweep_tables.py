@@ -155,3 +155,22 @@ def test_shards_are_disjoint_deterministic_and_cover_the_plan():
     assert sorted(sum(slices, [])) == items
     assert slices[1] == [1, 4, 7, 10, 13, 16] and max(map(len, slices)) - min(map(len, slices)) <= 1
     assert parse_shard("1/3") == Shard(1, 3) and parse_shard("0/1") is None and parse_shard(None) is None
+
+
+def test_the_sweep_summary_of_designs_over_piles_names_their_method_and_further_pairs():
+    import math
+
+    from harness.experiment.stats import PILES_METHOD_NOTE, PairedComparison
+    from harness.experiment.sweep import sweep_markdown
+
+    nan = math.nan
+    c = PairedComparison("DS_region", "NC", 80, 20, 0.07, 0.03, 0.11, 61, nan, nan, nan, nan, nan, 4)
+    further = PairedComparison("DS_region", "DS", 80, 20, 0.07, 0.03, 0.10, 59, nan, nan, nan, nan, nan, 4)
+    s = {"mean": 0.15, "std": 0.09, "pose_spread": 0.06, "n_ok": 80, "n_failed": 0}
+    rows = [{"point_id": "p1", "values": {"seed": 1}, "controller": "DS_region", "summary": s, "comparison": c,
+             "reference": "NC", "interval": "percentile", "level": "pile", "pairs": [further]}]  # fmt: skip
+    text = sweep_markdown("t", ["seed"], rows, 1)
+    assert PILES_METHOD_NOTE in text
+    assert "| p1 | DS_region - DS | +0.07 [+0.03, +0.10] | 59/80 |" in text
+    mixed = sweep_markdown("t", ["seed"], rows + [{**rows[0], "point_id": "p2", "level": "pose", "pairs": []}], 2)
+    assert "Some points are designs over several piles" in mixed and PILES_METHOD_NOTE not in mixed
