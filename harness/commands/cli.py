@@ -178,12 +178,21 @@ def _check_world(cfg, path: Path) -> None:
         raise HarnessError(f"{path}: {exc}") from exc
 
 
+def _check_plugins(cfg, path: Path) -> None:
+    """The config's plug-in controllers load (the check `harness run` makes before it builds
+    anything); a failure names the config file."""
+    from harness.experiment.plan import check_plugins  # light: the config loader and hashing
+
+    check_plugins(cfg, f"{path}: ")
+
+
 def cmd_validate(args) -> int:
     bad = 0
     for path in args.configs:
         try:
             cfg = load_experiment(path, args.overrides)
             _check_world(cfg, path)
+            _check_plugins(cfg, path)
         except HarnessError as exc:
             print(f"harness: {exc}", file=sys.stderr)
             bad += 1
@@ -220,6 +229,7 @@ def _pilot(args, default: Path) -> Path:
 def cmd_run(args) -> int:
     cfg = load_experiment(args.config, args.overrides)
     _check_world(cfg, args.config)
+    _check_plugins(cfg, args.config)
     target = _target(args)
     out = args.out if args.out is not None else Path("results") / cfg.name
     if args.dry_run:

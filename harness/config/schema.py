@@ -15,7 +15,6 @@ from typing import Annotated, Any, Literal, Optional, Union
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from harness.core import plugins
-from harness.core.errors import HarnessError
 from harness.core.names import CONTROLLERS, ControllerName
 
 
@@ -550,6 +549,13 @@ class ExperimentConfig(Strict):
             return self.reference_controller
         return "NC" if "NC" in self.controllers else self.controllers[0]
 
+    @property
+    def plugins(self) -> list[str]:
+        """The controllers that are plug-ins (neither the paper's nor a variant). Their classes are
+        loaded when trials are planned (`experiment.plan.check_plugins`), not at load, so that a
+        results folder's tables and report need no plug-in module."""
+        return [c for c in self.controllers if c not in CONTROLLERS and c not in self.variants]
+
     def for_controller(self, name: str) -> tuple["ExperimentConfig", str]:
         """(the config a trial of controller `name` runs with, the controller it runs): the
         config itself and the name for NC, NDC, PDC, DS and a plug-in; for a variant, this
@@ -580,12 +586,6 @@ class ExperimentConfig(Strict):
                 f"controllers: {', '.join(unknown)}: not one of {', '.join(CONTROLLERS)}, not a name in variants and "
                 "not a plug-in (module:Class, or an entry point of harness.controllers)"
             )
-        for name in self.controllers:
-            if name not in CONTROLLERS and name not in self.variants:
-                try:
-                    plugins.version_of(name)
-                except HarnessError as exc:
-                    raise ValueError(f"controllers: {exc}") from None
         if self.reference_controller is not None and self.reference_controller not in self.controllers:
             raise ValueError(
                 f"reference_controller: must be one of controllers {self.controllers} (got {self.reference_controller})"

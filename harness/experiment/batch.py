@@ -48,6 +48,7 @@ from harness.core.seeds import trial_seeds, world_seed
 from harness.experiment.executors import TRIAL_PRELOAD, JobFailed, SerialExecutor, current_node, make_executor, start_workers_early
 from harness.experiment.lock import FolderLock, folder_exclusive
 from harness.experiment.plan import (
+    check_plugins,
     RECORD_VERSION, Shard, TrialSpec, check_record_versions, check_recipe, check_same_experiment, config_hash, is_finished,
     manifest_name, plan_trials,
 )  # fmt: skip
@@ -441,6 +442,8 @@ def run_points(
     started = now_text()
     out_dir = Path(out_dir)
     workers = max(1, workers or os.cpu_count() or 1)
+    for point in points:
+        check_plugins(point.cfg, f"{point.point_id}: " if point.point_id else "")
     planned = [(point, spec) for point in points for spec in plan_trials(point.cfg, video)]
     mine = planned if shard is None else shard.select(planned)
     owned = {point.point_id: [spec for owner, spec in mine if owner is point] for point in points}

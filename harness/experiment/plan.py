@@ -99,6 +99,16 @@ def trial_id(controller: str, pose: int, repeat: int, pile: int = 0) -> str:
     return f"{name}_p{pose:02d}_r{repeat:02d}" if pile == 0 else f"{name}_pile{pile:02d}_p{pose:02d}_r{repeat:02d}"
 
 
+def check_plugins(cfg: ExperimentConfig, where: str = "") -> None:
+    """Load every plug-in controller of the config (one-line HarnessError naming it when one
+    cannot be loaded), before anything is built or written."""
+    for name in cfg.plugins:
+        try:
+            plugins.version_of(name)
+        except HarnessError as exc:
+            raise HarnessError(f"{where}controllers: {exc}") from None
+
+
 def hashed_controller(law: str) -> str:
     """The controller's part of a trial's hash: the paper's name, or a plug-in's name and its
     declared version (`name@version`)."""

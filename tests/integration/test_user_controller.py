@@ -106,3 +106,9 @@ def test_the_readme_controller_runs_against_nc_from_a_folder_outside_the_reposit
     assert proc.returncode == 0, proc.stderr[-2000:]
     paired = {r["controller"]: r for r in csv.DictReader(open(tmp_path / "run" / "summary.csv", newline=""))}
     assert paired[f"{module}:{cls}"]["reference"] == "NC" and int(paired[f"{module}:{cls}"]["paired_n"]) == 2
+    # the folder's tables rebuild where the module is not: they need no plug-in
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    table = subprocess.run([sys.executable, "-m", "harness", "table", str(tmp_path / "run"), "--no-plot"], cwd=elsewhere,
+                           capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert table.returncode == 0, table.stderr[-2000:]

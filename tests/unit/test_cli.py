@@ -73,6 +73,8 @@ CASES = [
     ("pilot_without_dry_run", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--pilot", str(tmp)], "--pilot: only with --dry-run"),
     ("dry_run_no_pilot", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--dry-run", "--until-halfwidth", "0.05"], "has no trials to plan from; give a pilot with --pilot DIR"),
     ("dry_run_pilot_missing", lambda tmp: ["run", FLAT, "--dry-run", "--pilot", str(tmp / "nowhere")], "--pilot {tmp}/nowhere: no such results folder"),
+    ("plugin_not_loadable", lambda tmp: ["validate", FLAT, "--set", "controllers=[NC, 'nowhere_ctrl:Wiggle']"], "flat.yaml: controllers: controller nowhere_ctrl:Wiggle: cannot load it (ModuleNotFoundError"),
+    ("run_plugin_not_loadable", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--set", "controllers=[NC, 'nowhere_ctrl:Wiggle']"], "controllers: controller nowhere_ctrl:Wiggle: cannot load it"),
     ("dry_run_pilot_no_trials", lambda tmp: ["run", FLAT, "--dry-run", "--pilot", str(tmp)], "--pilot {tmp}: no trials.csv"),
 ]
 

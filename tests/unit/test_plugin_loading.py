@@ -9,7 +9,7 @@ from harness.config.schema import ExperimentConfig
 from harness.control.plugins import PaperController, Robot, Sensed, controller_class, robot_of
 from harness.core import plugins
 from harness.core.errors import HarnessError
-from harness.experiment.plan import TrialSpec, config_hash, trial_id
+from harness.experiment.plan import TrialSpec, check_plugins, config_hash, trial_id
 
 GOOD = '''
 import numpy as np
@@ -73,11 +73,15 @@ def test_a_version_is_a_string(lab):
         plugins.version_of("mylab_ctrl:BadVersion")
 
 
-def test_the_config_checks_plugins_at_load(lab):
+def test_the_config_names_plugins_and_the_plan_loads_them(lab):
     cfg = ExperimentConfig.model_validate({"controllers": ["NC", "mylab_ctrl:Still"]})
-    assert cfg.for_controller("mylab_ctrl:Still") == (cfg, "mylab_ctrl:Still")
-    with pytest.raises(ValueError, match="controllers: controller nowhere_ctrl:X: cannot load it"):
-        ExperimentConfig.model_validate({"controllers": ["NC", "nowhere_ctrl:X"]})
+    assert cfg.for_controller("mylab_ctrl:Still") == (cfg, "mylab_ctrl:Still") and cfg.plugins == ["mylab_ctrl:Still"]
+    check_plugins(cfg)
+    # a config naming a module that is not here loads (its tables and report need no module) ...
+    missing = ExperimentConfig.model_validate({"controllers": ["NC", "nowhere_ctrl:X"]})
+    # ... and planning its trials says which one cannot be loaded
+    with pytest.raises(HarnessError, match=r"^x.yaml: controllers: controller nowhere_ctrl:X: cannot load it \(ModuleNotFoundError"):
+        check_plugins(missing, "x.yaml: ")
     with pytest.raises(ValueError, match="not a plug-in"):
         ExperimentConfig.model_validate({"controllers": ["NC", "Wiggle"]})
 
