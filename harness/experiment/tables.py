@@ -438,7 +438,7 @@ def forest_rows(summary: dict, label: str = "") -> list[tuple[str, float, float,
         c = s["paired"]
         if name != summary["reference"] and c is not None:
             rows.append((f"{label}{name}", c.diff_mean, c.diff_ci_low, c.diff_ci_high))
-    for c in summary.get("pairs", []):
+    for c in summary["pairs"]:
         rows.append((f"{label}{c.controller} - {c.reference}", c.diff_mean, c.diff_ci_low, c.diff_ci_high))
     return rows
 

@@ -149,6 +149,8 @@ def test_summary_over_piles_reports_piles_components_and_further_pairs():
     assert [(c.controller, c.reference) for c in summary["pairs"]] == [("DS_region", "DS")]
     assert math.isclose(summary["pairs"][0].diff_mean, 0.05)
     assert set(summary["components"]) == {("DS", "NC"), ("DS_region", "NC"), ("DS_region", "DS")}
+    # DS - NC carries the pile effect 0.4 per pile; DS_region - DS is the constant 0.05: no spread at all
+    assert summary["components"][("DS", "NC")].s_pile > 0.2 and summary["components"][("DS_region", "DS")].s_pile < 1e-9
     text = summary_markdown(summary, "t")
     assert "| controller | pile 0 | pile 1 |" in text and "three-stage bootstrap" in text
     assert "| DS_region - DS | 12 |" in text and "Variance components" in text
