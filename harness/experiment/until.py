@@ -30,6 +30,18 @@ def _point_rows(folder: Path) -> list[dict]:
     return read_trials_csv(path)
 
 
+def _first_round_only_fresh(run, options: dict):
+    """A round runner that passes `--fresh` to the first round only: later rounds add to it."""
+    rounds = []
+
+    def run_round(design) -> int:
+        this = dict(options, fresh=options.get("fresh", False) and not rounds)
+        rounds.append(design)
+        return run(design, this)
+
+    return run_round
+
+
 def _write_precision(manifest_path: Path, record) -> None:
     manifest = read_json(manifest_path) or {}
     manifest["precision"] = record.as_dict()
@@ -45,7 +57,7 @@ def run_batch_until(cfg: ExperimentConfig, out_dir: Path, target: Target, **kwar
     out_dir = Path(out_dir)
     code, record, _ = run_until(
         cfg, target,
-        run_round=lambda c: run_batch(c, out_dir, **kwargs),
+        run_round=_first_round_only_fresh(lambda c, options: run_batch(c, out_dir, **options), kwargs),
         read_round=lambda c: (c, [read_point("", _point_rows(out_dir), c)]),
         grow=lambda c, n: resized(c, target.level, n),
         log=log.info,
@@ -74,7 +86,8 @@ def run_sweep_until(sweep: Sweep, out_dir: Path, target: Target, **kwargs) -> in
         points = [dataclasses.replace(p, config=resized(p.config, target.level, n)) for p in s.points]
         return dataclasses.replace(s, points=points)
 
-    code, record, _ = run_until(sweep, target, lambda s: run_sweep(s, out_dir, **kwargs), read_round, grow, log=log.info)
+    run_round = _first_round_only_fresh(lambda s, options: run_sweep(s, out_dir, **options), kwargs)
+    code, record, _ = run_until(sweep, target, run_round, read_round, grow, log=log.info)
     _write_precision(out_dir / manifest_name(None), record)
     print(f"precision: {record.reason}: {record.stopped}")
     return code

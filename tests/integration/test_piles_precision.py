@@ -169,3 +169,18 @@ def test_a_sweep_grows_every_point_alike_and_stops_at_the_cap(tmp_path, cache_di
     assert main(["sweep", str(sweep), "--out", str(out), "--dry-run", "--until-halfwidth", "0.05"]) == 0
     text = capsys.readouterr().out
     assert text.count("  PDC - NC: pilot s_pile unknown") == 2 and "expected half-width" in text
+
+
+def test_fresh_starts_over_in_the_first_round_only(tmp_path, cache_dir):
+    out = tmp_path / "fresh"
+    assert _precise(out, "0.000001", "2") == 0
+    argv_fresh = ["run", str(ROOT / "configs" / "rock_pile.yaml"), "--out", str(out), "--workers", "2", "--no-report",
+                  "--no-video", "--no-trial-plots", *_sets(SMALL + ["controllers=[NC, PDC]"]),
+                  "--until-halfwidth", "0.000001", "--max-poses", "2", "--fresh"]  # fmt: skip
+    assert main(argv_fresh) == 0
+    # round 2 kept round 1's new trials: every planned trial is there, each run once after --fresh
+    assert len(_rows(out / "trials.csv")) == 2 * 2 * 2
+    precision = json.loads((out / "manifest.json").read_text())["precision"]
+    assert [r["poses"] for r in precision["rounds"]] == [1, 2]
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["trials"]["skipped_finished"] == 4 and manifest["trials"]["to_run"] == 4
