@@ -208,10 +208,11 @@ def cmd_validate(args) -> int:
 def _target(args):
     """The --until-halfwidth target (precision.Target), or None. With --dry-run, the half-width
     is the planning target and needs no cap."""
-    from harness.experiment.precision import parse_target  # light: scipy, the tables
+    from harness.experiment.precision import check_halfwidth, parse_target  # light: scipy, the tables
 
     if args.dry_run and args.until_halfwidth is not None and args.max_poses is None and args.max_piles is None:
-        return parse_target(args.until_halfwidth, 1, None)
+        check_halfwidth(args.until_halfwidth)  # planning: the target alone, no rounds
+        return None
     return parse_target(args.until_halfwidth, args.max_poses, args.max_piles)
 
 

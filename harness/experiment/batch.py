@@ -339,11 +339,15 @@ def prepare_experiment(cfg: ExperimentConfig, cache_dir: Path | None) -> dict:
     world_info = _prebuild_world(cfg, cache_dir)
     offsets = friction_offsets(cfg, cache_dir)
     log.info("friction offsets: lateral %.4f rad (%s), dorsal %.4f rad (%s)", offsets["lateral"], offsets["source"]["lateral"], offsets["dorsal"], offsets["source"]["dorsal"])
-    by_controller = {
-        name: offsets if name in CONTROLLERS else friction_offsets(cfg.for_controller(name)[0], cache_dir)
-        for name in cfg.controllers
-    }  # fmt: skip
+    by_controller = {name: controller_offsets(cfg, name, offsets, cache_dir) for name in cfg.controllers}
     return {"world_info": world_info, "offsets": offsets, "offsets_by_controller": by_controller}
+
+
+def controller_offsets(cfg: ExperimentConfig, name: str, offsets: dict, cache_dir: Path | None) -> dict:
+    """The friction offsets a trial of controller `name` runs with: the config's (`offsets`),
+    or, for a variant, those of the config it runs with (calibrated, or from the cache)."""
+    run_cfg = cfg.for_controller(name)[0]
+    return offsets if run_cfg is cfg else friction_offsets(run_cfg, cache_dir)
 
 
 def now_text() -> str:

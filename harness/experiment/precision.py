@@ -72,8 +72,7 @@ def parse_target(halfwidth: float | None, max_poses: int | None, max_piles: int 
         if max_poses is not None or max_piles is not None:
             raise HarnessError("--max-poses/--max-piles: only with --until-halfwidth H")
         return None
-    if not (math.isfinite(halfwidth) and halfwidth > 0):
-        raise HarnessError(f"--until-halfwidth {halfwidth}: must be a positive number [BL/min]")
+    check_halfwidth(halfwidth)
     if (max_poses is None) == (max_piles is None):
         raise HarnessError("--until-halfwidth: give the cap of the level to add, --max-poses N or --max-piles N (one of them)")
     level: Level = "poses" if max_poses is not None else "piles"
@@ -81,6 +80,12 @@ def parse_target(halfwidth: float | None, max_poses: int | None, max_piles: int 
     if cap < 1:
         raise HarnessError(f"--max-{level} {cap}: must be >= 1")
     return Target(float(halfwidth), level, cap)
+
+
+def check_halfwidth(halfwidth: float) -> None:
+    """A target half-width is a positive number (one-line error)."""
+    if not (math.isfinite(halfwidth) and halfwidth > 0):
+        raise HarnessError(f"--until-halfwidth {halfwidth}: must be a positive number [BL/min]")
 
 
 def size_of(cfg: ExperimentConfig, level: Level) -> int:
@@ -241,13 +246,15 @@ class Log:
 
     target: Target
     rounds: list[dict] = field(default_factory=list)
-    stopped: str = ""
     reason: str = ""
+    """how the run stopped: reached, cap, piles dominate (`Decision.reason`)"""
+    why: str = ""
+    """the sentence that says it (`Decision.text`)"""
 
     def as_dict(self) -> dict:
         return {
             "target_halfwidth": self.target.halfwidth, "level": self.target.level, "cap": self.target.cap,
-            "rounds": self.rounds, "stopped": self.reason, "why": self.stopped,
+            "rounds": self.rounds, "stopped": self.reason, "why": self.why,
         }  # fmt: skip
 
 
@@ -272,6 +279,6 @@ def run_until(
         })  # fmt: skip
         log(f"precision round {len(record.rounds)} ({size_of(cfg, target.level)} {target.level}): {decision.text}")
         if decision.stop:
-            record.stopped, record.reason = decision.text, decision.reason
+            record.reason, record.why = decision.reason, decision.text
             return code, record, design
         design = grow(design, decision.size)

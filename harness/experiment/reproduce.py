@@ -35,7 +35,7 @@ from harness.config.schema import ExperimentConfig
 from harness.core.atomic import read_json
 from harness.core.errors import HarnessError
 from harness.core.seeds import world_seed
-from harness.experiment.batch import code_provenance, execute_trial
+from harness.experiment.batch import code_provenance, controller_offsets, execute_trial
 from harness.experiment.plan import RECORD_VERSION, TrialSpec, record_version_of, trial_id
 from harness.experiment.prepare import prepare_world
 from harness.experiment.tables import TRIAL_COLUMNS, _fmt, row_from_record
@@ -165,7 +165,7 @@ def check_folder(folder: Path, trials: int, cache_dir: Path | None = None) -> Fo
         code = code_provenance()
         for row in rows[:trials]:
             spec = _spec(row)
-            own = offsets if spec.controller == cfg.for_controller(spec.controller)[1] else friction_offsets(cfg.for_controller(spec.controller)[0], cache_dir)
+            own = controller_offsets(cfg, spec.controller, offsets, cache_dir)
             record = execute_trial(cfg, spec, Path(scratch) / "trials" / spec.trial_id, own, cache_dir, plots=False, code=code)
             check = compare_row(row, row_from_record(record))
             check.divergence = _divergence(folder / "trials" / spec.trial_id / "timeseries.npz", Path(scratch) / "trials" / spec.trial_id / "timeseries.npz")

@@ -63,7 +63,7 @@ def run_batch_until(cfg: ExperimentConfig, out_dir: Path, target: Target, **kwar
         log=log.info,
     )  # fmt: skip
     _write_precision(out_dir / manifest_name(None), record)
-    print(f"precision: {record.reason}: {record.stopped}")
+    print(f"precision: {record.reason}: {record.why}")
     return code
 
 
@@ -89,7 +89,7 @@ def run_sweep_until(sweep: Sweep, out_dir: Path, target: Target, **kwargs) -> in
     run_round = _first_round_only_fresh(lambda s, options: run_sweep(s, out_dir, **options), kwargs)
     code, record, _ = run_until(sweep, target, run_round, read_round, grow, log=log.info)
     _write_precision(out_dir / manifest_name(None), record)
-    print(f"precision: {record.reason}: {record.stopped}")
+    print(f"precision: {record.reason}: {record.why}")
     return code
 
 
