@@ -30,8 +30,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = {"flat": "configs/flat.yaml", "peg_array": "configs/peg_array.yaml", "rock_pile": "configs/rock_pile.yaml"}
 CONTROLLERS = ("NC", "NDC", "PDC", "DS")
-REGION = "controller.lateral.absition_scope=region", "controller.dorsal.absition_scope=region"
-"""DS is also run with the region reading (as DS_region), which takes other branches of the law."""
+PLANES = ("lateral", "dorsal")
+VARIANTS = {
+    "DS_region": tuple(f"controller.{p}.absition_scope=region" for p in PLANES),
+    "DS_options": tuple(f"controller.{p}.{k}" for p in PLANES for k in ("directional_sense=curvature", "mode_nominal=threshold")),
+}
+"""DS is also run with the other readings of the paper's open choices (the region scope; the
+curvature sense with the threshold nominal), which take the law's other branches."""
 DURATION_S = 10.0
 WALL_CLOCK = {"wall_s", "real_time_factor"}
 
@@ -41,8 +46,8 @@ def record(out: Path) -> int:
 
     out.mkdir(parents=True, exist_ok=True)
     for world, config in CONFIGS.items():
-        for controller, extra in [(c, ()) for c in CONTROLLERS] + [("DS_region", REGION)]:
-            law = "DS" if controller == "DS_region" else controller
+        for controller, extra in [(c, ()) for c in CONTROLLERS] + list(VARIANTS.items()):
+            law = "DS" if controller in VARIANTS else controller
             overrides = [f"trial.duration_s={DURATION_S}", "video.enabled=false", "controllers=[NC, NDC, PDC, DS]", *extra]
             result = run_trial(ROOT / config, law, pose=0, repeat=0, set=overrides)
             np.savez(out / f"{world}_{controller}.npz", **result.series.to_arrays())

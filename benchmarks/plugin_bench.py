@@ -25,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from harness.config.load import load_experiment  # noqa: E402
 from harness.control.build import controller_params  # noqa: E402
-from harness.control.compiled import CompiledLaw  # noqa: E402
+from harness.control.law import Law  # noqa: E402
+from harness.robot.sensing import TorqueSensor  # noqa: E402
 from harness.control.plugins import robot_of  # noqa: E402
 from harness.sim import kernel  # noqa: E402
 from harness.sim.trial import plugin_step  # noqa: E402
@@ -61,17 +62,13 @@ def main() -> int:
     n = cfg.snake.modules
     rng = np.random.default_rng(0)
     reading = np.concatenate([[0, 0, 0.03, 0, 0, 0, 1], np.zeros(6), rng.normal(0, 0.3, n), rng.normal(0, 1, n), rng.normal(0, 1, n)])
-    chain, scalars = kernel.inputs(cfg.snake, 0.5, dt)
     params = controller_params(cfg.snake, cfg.controller, "NC", dt)
-    law = CompiledLaw.of(params)
-    state = law.init()
+    law = Law.of(params)
+    sensor = TorqueSensor(noise_std=0.0, bias=np.zeros(n), alpha=0.5, rng=rng, estimate=np.zeros(n), primed=True)
     rows = 64
-    layout = kernel.Layout(n, state.floats.size, state.ints.size)
 
     def arguments():
-        law_f, law_i = state.floats.copy(), state.ints.copy()
-        return (reading, chain, scalars, 1, np.zeros(n), np.zeros(n), np.zeros(n), law.fp, law.ip, law_f, law_i,
-                np.zeros(n), np.zeros(n), np.zeros((rows, layout.width)), np.zeros((rows, layout.law_ints), dtype=np.int64))  # fmt: skip
+        return (reading, np.zeros(n), *kernel.records(cfg.snake, dt, sensor, law.record, law.init().planes, np.zeros(n), rows))
 
     compiled = timed(kernel.step, arguments(), rows)
     plugin = plugin_step(readme_wiggle()(cfg, robot_of(cfg.snake, dt)), n)

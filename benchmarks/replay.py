@@ -42,7 +42,7 @@ import numpy as np
 from harness.core.seeds import TrialSeeds, trial_seeds
 from harness.config.load import load_experiment
 from harness.config.schema import ExperimentConfig
-from harness.control.compiled import CompiledLaw
+from harness.control.law import Law
 from harness.control.build import controller_params
 from harness.robot.sensing import TorqueSensor
 from harness.sim import trial as trial_module
@@ -182,23 +182,19 @@ def parts_loop(setup: Setup, steps: int) -> dict[str, int]:
     total CPU time [ns] per part."""
     cfg, dt = setup.cfg, setup.dt
     params = controller_params(cfg.snake, cfg.controller, setup.controller, dt, setup.offsets)
-    compiled = CompiledLaw.of(params)
-    state = compiled.init()
-    law_f, law_i = state.floats.copy(), state.ints.copy()
+    law = Law.of(params)
     scene, repeat_rng = laid_scene(setup)
     client, snake = scene.client, scene.snake
     totals = dict.fromkeys(PARTS, 0)
     try:
         n = snake.n_joints
         sensor = TorqueSensor.create(cfg.snake.sensor, n, dt, repeat_rng)
-        layout = kernel.Layout(n, law_f.size, law_i.size)
-        log_f, log_i = np.zeros((steps + 1, layout.width)), np.zeros((steps + 1, law_i.size), dtype=np.int64)
-        geometry, scalars = kernel.inputs(cfg.snake, sensor.alpha, dt)
-        estimate, no_noise, sent, rates = sensor.estimate.copy(), np.zeros(n), np.zeros(n), np.zeros(n)
+        records = kernel.records(cfg.snake, dt, sensor, law.record, law.init().planes, np.zeros(n), steps + 1)
+        no_noise, sent, rates = np.zeros(n), records.command[0]["sent"], records.command[0]["rates"]
         substeps = range(cfg.trial.substeps)
         step, clock = client.stepSimulation, time.process_time_ns
         robot, joints = snake.body_id, snake.joint_indices
-        fast_steps, primed, law_t = 0, 0, state.t
+        fast_steps, law_t = 0, 0.0
         for k in range(steps):
             t0 = clock()
             q, qd, _, tau_motor = zip(*client.getJointStates(robot, joints))
@@ -207,12 +203,9 @@ def parts_loop(setup: Setup, steps: int) -> dict[str, int]:
             lin, ang = client.getBaseVelocity(robot)
             t2 = clock()
             noise = sensor.next_noise()
-            flags = primed if noise is None else primed | 2
             out = kernel.step(
-                k, k * dt, law_t, np.array(pos + orn + lin + ang + q + qd + tau_motor), geometry, scalars, flags, sensor.bias,
-                estimate, no_noise if noise is None else noise, compiled.fp, compiled.ip, law_f, law_i, sent, rates, log_f, log_i,
-            )  # fmt: skip
-            primed = 1
+                k, k * dt, law_t, np.array(pos + orn + lin + ang + q + qd + tau_motor), no_noise if noise is None else noise, *records
+            )
             law_t += dt
             t3 = clock()
             fast_steps = fast_steps + 1 if out[3] > cfg.trial.max_link_speed_m_s else 0

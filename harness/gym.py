@@ -55,7 +55,7 @@ from gymnasium import spaces
 from harness.config.load import load_experiment
 from harness.config.schema import ExperimentConfig
 from harness.control.build import controller_params
-from harness.control.compiled import CompiledLaw, LawState
+from harness.control.law import Law, LawState
 from harness.core.errors import HarnessError
 from harness.core.names import CONTROLLERS as CONTROLLER_NAMES
 from harness.core.paths import default_cache_dir
@@ -92,7 +92,7 @@ class SnakeEnv(gymnasium.Env):
         self.dt = 1.0 / self.cfg.trial.control_rate_hz
         self.steps = int(round(self.cfg.trial.duration_s / self.dt))
         self.world_seed = world_seed(self.cfg.seed, self.cfg.world.seed)
-        self.geometry, self.scalars = kernel.inputs(self.cfg.snake, 1.0, self.dt)
+        self.robot = kernel.robot_record(self.cfg.snake, self.dt)[0]
         n = self.cfg.snake.modules
         self.n_joints = n
         limit = self.cfg.snake.joint_limit_rad
@@ -160,7 +160,7 @@ class SnakeEnv(gymnasium.Env):
         if target.shape != (self.n_joints,):
             raise HarnessError(f"action: expected {self.n_joints} set-points, got shape {target.shape}")
         previous = self._sent.copy()
-        slew_limit(target, previous, self.scalars[1], self.scalars[2], self.dt, self._sent, self._rates)
+        slew_limit(target, previous, self.robot["slew_step"], self.robot["joint_limit"], self.dt, self._sent, self._rates)
         scene = self._scene
         scene.snake.send(self._sent.tolist(), self._rates.tolist())
         for _ in range(self.cfg.trial.substeps):
@@ -197,8 +197,8 @@ class SnakeEnv(gymnasium.Env):
         n = self.n_joints
         m = n + 1
         centres, coms, speeds = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
-        g = self.geometry
-        points(reading, g[0, :n], g[1, :n], g[2], g[3], centres, coms, speeds)
+        r = self.robot
+        points(reading, r["joint_x"], r["lateral"], r["centre_x"], r["com_x"], centres, coms, speeds)
         cx, cy, cz, top, farthest, lowest, total = reduce(centres, speeds)
         q_arr, qd_arr = reading[kernel.BASE : kernel.BASE + n], reading[kernel.BASE + n : kernel.BASE + 2 * n]
         for a, b in zip(q, qd):  # the kernel's sum, in its order (only its finiteness matters)
@@ -233,7 +233,7 @@ class LawPolicy:
         offsets = friction_offsets(base.cfg, base.cache_dir)
         params = controller_params(base.cfg.snake, base.cfg.controller, controller, base.dt, (offsets["lateral"], offsets["dorsal"]))
         self.controller = controller
-        self.law = CompiledLaw.of(params)
+        self.law = Law.of(params)
         self.state: LawState = self.law.init()
 
     def reset(self) -> None:
@@ -245,10 +245,9 @@ class LawPolicy:
 
     def window_state(self) -> dict:
         """The law's amplitude, absition and mode per window slot and plane, (2, S) each."""
-        s = self.law.slot_width
-        floats, ints = self.state.floats, self.state.ints
-        mode = np.where(ints[:, :s] >= 0, ints[:, s : 2 * s], -1)
-        return {"amp": floats[:, :s].copy(), "absition": floats[:, 2 * s : 3 * s].copy(), "mode": mode.astype(np.int64)}
+        state = self.state
+        mode = np.where(state.window_id >= 0, state.mode, -1)
+        return {"amp": state.amp.copy(), "absition": state.absition.copy(), "mode": mode.astype(np.int64)}
 
 
 class WindowAmplitudes(gymnasium.ActionWrapper):
@@ -272,10 +271,10 @@ class WindowAmplitudes(gymnasium.ActionWrapper):
 
     def action(self, action):
         s = self.policy.law.slot_width
-        floats = self.policy.state.floats.copy()
-        floats[:, :s] = np.asarray(action, dtype=float).reshape(2, s)
-        floats[:, s : 2 * s] = 0.0  # no admittance rate: the policy's amplitude holds
-        self.policy.state = self.policy.state._replace(floats=floats)
+        planes = self.policy.state.planes.copy()
+        planes["amp"] = np.asarray(action, dtype=float).reshape(2, s)
+        planes["amp_rate"] = 0.0  # no admittance rate: the policy's amplitude holds
+        self.policy.state = self.policy.state._replace(planes=planes)
         return self.policy(self._obs)
 
     def step(self, action):

@@ -4,7 +4,7 @@ compiled law is checked against (tests/unit/test_law_oracle.py).
 No caches, no slots, no stacked planes, no compiled code and nothing of harness/control but the
 parameters' data: windows are a dict from id to their state, every quantity is computed from
 its definition at the step it is needed, in Python floats and `math`. The equations, per plane,
-at each control step of length dt from time t (docs/MODEL.md; harness/control/compliance.py's
+at each control step of length dt from time t (docs/MODEL.md; harness/control/law.py's
 docstring has the same list):
 
 1. windows: window `id` spans [s_l, s_l + L], s_l = v t + (c - id) L with v = omega / eta when

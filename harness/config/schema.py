@@ -167,7 +167,7 @@ class PlaneConfig(Strict):
             "dropped with it, DS mode per window. region: one per fixed body region (the tiling of "
             "the body into `windows` equal parts), never reset; it integrates the amplitude averaged "
             "over the region; the DS mode is latched per region and each window is filtered by the "
-            "mode of the region holding its centre (harness/control/compliance.py)"
+            "mode of the region holding its centre (harness/control/law.py)"
         ),
     )
     directional_sense: Literal["amplitude", "curvature"] = Field(

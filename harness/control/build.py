@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from harness.config.schema import ControllerConfig, PlaneConfig, SnakeConfig
-from harness.control.compliance import FILTER_CODES, ControllerParams, PlaneParams
+from harness.control.params import FILTER_CODES, ControllerParams, PlaneParams
 
 
 def joint_planes(modules: int) -> tuple[np.ndarray, np.ndarray]:

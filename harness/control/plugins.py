@@ -26,7 +26,7 @@ from typing import Protocol
 import numpy as np
 
 from harness.control.build import controller_params, joint_planes
-from harness.control.compiled import CompiledLaw
+from harness.control.law import Law
 from harness.core import plugins
 from harness.core.names import CONTROLLERS
 
@@ -76,7 +76,7 @@ class PaperController:
 
     def __init__(self, config, robot: Robot, name: str, friction_offsets: tuple[float, float] = (0.0, 0.0)):
         self.params = controller_params(config.snake, config.controller, name, robot.dt, friction_offsets)
-        self.law = CompiledLaw.of(self.params)
+        self.law = Law.of(self.params)
         self.state = self.law.init()
 
     def step(self, sensed: Sensed) -> np.ndarray:

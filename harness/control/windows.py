@@ -17,6 +17,9 @@ crossings when L = pi / eta (phase 0). A window is alive while it overlaps the b
 its sigmoid tail, `margin = 5 / m` (weight < 0.7 %): born when s_r > -margin with A_d = A0,
 dropped when s_l > 1 + margin. Static windows (no travel) are the n0 tiles of [0, 1], with the
 outer edges of the end tiles at -inf and +inf so the head and tail joints get full weight.
+
+This module holds the windows' geometry (counts, margins, edges); the weights themselves are
+computed by the law (`law.shape`).
 """
 
 from __future__ import annotations
@@ -27,30 +30,6 @@ import numpy as np
 
 EDGE_MARGIN_SLOPES = 5.0
 """Windows live while they overlap the body by more than EDGE_MARGIN_SLOPES / m."""
-
-
-def sigmoid(x: np.ndarray) -> np.ndarray:
-    # Stable for large |x|: exp of a non-positive number only.
-    e = np.exp(-np.abs(x))
-    d = 1.0 + e
-    return np.where(x >= 0, 1.0 / d, e / d)
-
-
-def bump_weights(s: np.ndarray, edges: np.ndarray, slope: float) -> np.ndarray:
-    """Window weights from stacked edges: edges (2 n,) = (left_0 .. left_{n-1}, right_0 ..
-    right_{n-1}) [s-units], s (J,) -> w (n, J), one sigmoid evaluation for both edges of every
-    window. Edges may be +-inf (static end tiles), not NaN."""
-    sig = sigmoid(slope * (s[None, :] - edges[:, None]))
-    n = len(edges) // 2
-    return sig[:n] - sig[n:]
-
-
-def window_weights(s: np.ndarray, left: np.ndarray, right: np.ndarray, slope: float) -> np.ndarray:
-    """w[j, i] = sigmoid(m (s_i - left_j)) - sigmoid(m (s_i - right_j)); shape (windows, joints).
-    NaN edges give NaN weights."""
-    s = np.asarray(s, dtype=float)
-    with np.errstate(invalid="ignore"):
-        return bump_weights(s, np.concatenate((left, right)), slope)
 
 
 def initial_window_count(length: float) -> int:

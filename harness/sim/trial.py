@@ -33,9 +33,9 @@ from typing import Any, Callable, Optional, Protocol, Sequence
 import numpy as np
 
 from harness.config.schema import ExperimentConfig
-from harness.control import compliance as law
 from harness.control.build import controller_params
-from harness.control.compiled import CompiledLaw
+from harness.control.law import STATE_FIELDS, Law
+from harness.control.params import ControllerParams
 from harness.control.plugins import Sensed, build_plugin, robot_of
 from harness.core.names import CONTROLLERS, EMPTY_SLOT
 from harness.core.seeds import TrialSeeds
@@ -162,7 +162,7 @@ def settle_robot(cfg: ExperimentConfig, scene: Scene, q0: np.ndarray, dt: float)
 def _control_loop(
     cfg: ExperimentConfig,
     scene: Scene,
-    params: law.ControllerParams,
+    params: ControllerParams,
     sensor: TorqueSensor,
     sent: list[float],
     duration: float,
@@ -176,35 +176,29 @@ def _control_loop(
     (`harness.control.plugins`) stepped instead of the compiled law (`plugin_step`)."""
     client, snake = scene.client, scene.snake
     n = snake.n_joints
-    compiled = CompiledLaw.of(params)
-    law_state = compiled.init()
-    law_f, law_i = law_state.floats.copy(), law_state.ints.copy()
-    if plugin is not None:  # no law state: every window slot empty
-        law_f[:], law_i[:] = 0.0, -1
+    law = Law.of(params)
     steps = int(round(duration / dt))
-    layout = kernel.Layout(n, law_f.size, law_i.size)
-    log_f = np.zeros((steps + 1, layout.width))
-    log_i = np.zeros((steps + 1, layout.law_ints), dtype=np.int64)
+    records = kernel.records(cfg.snake, dt, sensor, law.record, law.init().planes, np.array(sent, dtype=float), steps + 1)
+    if plugin is not None:  # no law state: every window slot empty
+        for name in STATE_FIELDS:
+            records.law_state[name] = 0.0 if records.law_state.dtype[name].kind == "f" else -1
+    law_log = records.law_log
     ts = TrialSeries.allocate(steps + 1, n, params.lateral.slots, params.dorsal.slots)
     moving = kind_of(cfg.world).moving_obstacles(cfg.world)
     substeps, speed_limit = range(cfg.trial.substeps), cfg.trial.max_link_speed_m_s
     limit = cfg.trial.wall_time_limit_s
     progress_every = max(1, int(round(1.0 / dt)))
     status, reason = "ok", None
-    geometry, scalars = kernel.inputs(cfg.snake, sensor.alpha, dt)
-    bias, estimate, no_noise = sensor.bias, sensor.estimate.copy(), np.zeros(n)
-    sent_now, rates = np.array(sent, dtype=float), np.zeros(n)
+    no_noise = np.zeros(n)
+    sent_now, rates = records.command[0]["sent"], records.command[0]["rates"]  # views into the command record
     # bound once: a BulletClient attribute lookup builds a partial, a dataclass field is a lookup
     contact_points, step_simulation = client.getContactPoints, client.stepSimulation
     read_joints, base_pose, base_velocity = client.getJointStates, client.getBasePositionAndOrientation, client.getBaseVelocity
     robot, joints, ground = snake.body_id, snake.joint_indices, scene.world.ground_id
     send, next_noise = snake.send, sensor.next_noise
     compiled_step = kernel.step if plugin is None else plugin_step(plugin, n)
-    law_fp, law_ip = compiled.fp, compiled.ip
-    width = compiled.slot_width
     clock = time.perf_counter
-    primed = 1 if sensor.primed else 0
-    law_t = law_state.t
+    law_t = 0.0
     start_centroid = None
     forces = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     fast_steps = 0
@@ -215,12 +209,9 @@ def _control_loop(
         pos, orn = base_pose(robot)
         lin, ang = base_velocity(robot)
         noise = next_noise()
-        flags = primed if noise is None else primed | 2
         cx, cy, cz, top_speed, farthest, lowest, q_max, qd_max, total = compiled_step(
-            k, t, law_t, np.array(pos + orn + lin + ang + q + qd + tau_motor), geometry, scalars, flags, bias, estimate,
-            no_noise if noise is None else noise, law_fp, law_ip, law_f, law_i, sent_now, rates, log_f, log_i,
-        )  # fmt: skip
-        primed = 1
+            k, t, law_t, np.array(pos + orn + lin + ang + q + qd + tau_motor), no_noise if noise is None else noise, *records
+        )
         law_t += dt
         if start_centroid is None:
             start_centroid = (cx, cy)
@@ -241,11 +232,11 @@ def _control_loop(
             break
         if observer is not None and observer.due(t):
             displacement = math.hypot(cx - start_centroid[0], cy - start_centroid[1])
-            ints = log_i[k].reshape(law_i.shape)  # the law's state before this step
+            before = law_log[k]  # the law's state before this step
             observer.capture(
                 StepView(
-                    t, snake, np.array((cx, cy, cz)), displacement, _slot_modes(ints[0], width, compiled.slots[0]),
-                    _slot_modes(ints[1], width, compiled.slots[1]), scene.world.obstacle_ids, moving,
+                    t, snake, np.array((cx, cy, cz)), displacement, _slot_modes(before[0], law.slots[0]),
+                    _slot_modes(before[1], law.slots[1]), scene.world.obstacle_ids, moving,
                 )
             )  # fmt: skip
         if progress is not None and k % progress_every == 0:
@@ -258,7 +249,7 @@ def _control_loop(
         else:
             for _ in substeps:
                 step_simulation()
-    ts = _fill(ts, log_f, log_i, layout, law_f.shape, law_i.shape, width, compiled.slots).truncated(k + 1)
+    ts = _fill(ts, records.log, law_log, law.slots).truncated(k + 1)
     for series in (ts.lateral, ts.dorsal):
         series.mode[series.window_id < 0] = EMPTY_SLOT
     return status, reason, ts
@@ -270,12 +261,13 @@ def plugin_step(plugin, n: int) -> Callable:
     Set-points that are not N finite numbers fail the trial with the plug-in named."""
     name = type(plugin).__qualname__
 
-    def step(k, t, law_t, reading, chain, scalars, flags, bias, estimate, noise, law_fp, law_ip, law_f, law_i, sent, rates, log_f, log_i):
-        out = kernel.sense(k, t, reading, chain, scalars, flags, bias, estimate, noise, law_f, law_i, sent, log_f, log_i)
-        theta = np.asarray(plugin.step(Sensed(reading[kernel.BASE : kernel.BASE + n].copy(), estimate.copy(), t)), dtype=float)
+    def step(k, t, law_t, reading, noise, robot, sensor, law_params, law_state, command, log, law_log):
+        out = kernel.sense(k, t, reading, noise, robot, sensor, law_state, command, log, law_log)
+        theta = np.asarray(plugin.step(Sensed(reading[kernel.BASE : kernel.BASE + n].copy(), sensor[0]["estimate"].copy(), t)), dtype=float)
         if theta.shape != (n,) or not np.all(np.isfinite(theta)):
             raise ValueError(f"controller {name}: step returned {theta.shape} set-points{'' if theta.shape != (n,) else ' with NaN or inf'}, need {n} finite numbers")
-        slew_limit(theta, sent.copy(), scalars[1], scalars[2], scalars[0], sent, rates)
+        rb, cmd = robot[0], command[0]
+        slew_limit(theta, cmd["sent"].copy(), rb["slew_step"], rb["joint_limit"], rb["dt"], cmd["sent"], cmd["rates"])
         return out
 
     return step
@@ -304,31 +296,26 @@ def stepped_forces(
     return (gx / substeps, gy / substeps, gz / substeps), (ox / substeps, oy / substeps, oz / substeps)
 
 
-def _fill(
-    ts: TrialSeries, log_f: np.ndarray, log_i: np.ndarray, layout: kernel.Layout,
-    law_f_shape: tuple[int, int], law_i_shape: tuple[int, int], width: int, slots: tuple[int, int],
-) -> TrialSeries:  # fmt: skip
-    """The time series from the kernel's log rows (`harness.sim.kernel`)."""
-    rows = len(log_f)
-    ts.t[:] = log_f[:, 0]
-    ts.centroid[:] = log_f[:, 1:4]
-    ts.max_link_speed[:] = log_f[:, 4]
-    ts.q[:] = log_f[:, layout.q]
-    ts.tau_ext[:] = log_f[:, layout.tau_ext]
-    ts.tau_motor[:] = log_f[:, layout.tau_motor]
-    ts.setpoint[:] = log_f[:, layout.setpoint]
-    law_f = log_f[:, layout.law].reshape((rows, *law_f_shape))
-    law_i = log_i.reshape((rows, *law_i_shape))
+def _fill(ts: TrialSeries, log: np.ndarray, law_log: np.ndarray, slots: tuple[int, int]) -> TrialSeries:
+    """The time series from the kernel's logs (`harness.sim.kernel`): its rows and the law's state
+    records (rows, 2)."""
+    ts.t[:] = log["t"]
+    ts.centroid[:] = log["centroid"]
+    ts.max_link_speed[:] = log["top_speed"]
+    ts.q[:] = log["q"]
+    ts.tau_ext[:] = log["tau_ext"]
+    ts.tau_motor[:] = log["tau_motor"]
+    ts.setpoint[:] = log["setpoint"]
     for p, plane in enumerate((ts.lateral, ts.dorsal)):
-        s = slots[p]
-        plane.amp[:] = law_f[:, p, :s]
-        plane.amp_rate[:] = law_f[:, p, width : width + s]
-        plane.absition[:] = law_f[:, p, 2 * width : 2 * width + s]
-        plane.window_id[:] = law_i[:, p, :s]
-        plane.mode[:] = law_i[:, p, width : width + s]
+        s, rows = slots[p], law_log[:, p]
+        plane.amp[:] = rows["amp"][:, :s]
+        plane.amp_rate[:] = rows["amp_rate"][:, :s]
+        plane.absition[:] = rows["absition"][:, :s]
+        plane.window_id[:] = rows["window_id"][:, :s]
+        plane.mode[:] = rows["mode"][:, :s]
     return ts
 
 
-def _slot_modes(ints: np.ndarray, width: int, slots: int) -> np.ndarray:
-    """Mode code per window slot of one plane's row of `LawState.ints`, EMPTY_SLOT where no window is."""
-    return np.where(ints[:slots] >= 0, ints[width : width + slots], EMPTY_SLOT).astype(np.int8)
+def _slot_modes(plane: np.void, slots: int) -> np.ndarray:
+    """Mode code per window slot of one plane's state record, EMPTY_SLOT where no window is."""
+    return np.where(plane["window_id"][:slots] >= 0, plane["mode"][:slots], EMPTY_SLOT).astype(np.int8)

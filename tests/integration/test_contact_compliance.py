@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from harness.config.schema import ControllerConfig, DorsalPlaneConfig, PlaneConfig, SnakeConfig
-from harness.control import compliance as law
 from harness.control.build import controller_params
+from harness.control.law import Law
 from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import Snake
 from harness.robot.urdf import write_snake_urdf
@@ -31,7 +31,8 @@ def _run(tmp_path, with_wall: bool, seconds: float = 4.0):
     snake_cfg = SnakeConfig()
     lateral = PlaneConfig(temporal_frequency_rad_s=0.0, window_travel=False, windows=3)
     params = controller_params(snake_cfg, ControllerConfig(lateral=lateral, dorsal=DorsalPlaneConfig(enabled=False)), "NC", DT)
-    state = law.init_controller(params)
+    law = Law.of(params)
+    state = law.init()
     client = new_client(240.0)
     ground = client.createMultiBody(0, client.createCollisionShape(client.GEOM_PLANE))
     client.changeDynamics(ground, -1, lateralFriction=1.0)
@@ -49,13 +50,14 @@ def _run(tmp_path, with_wall: bool, seconds: float = 4.0):
     sent = np.zeros(snake.n_joints)
     for _ in range(int(seconds / DT)):
         _, _, tau_motor = snake.joint_state()
-        state, theta = law.step(params, state, sensor.update(tau_motor))
+        state, theta = law.step(state, sensor.update(tau_motor))
         sent = snake.command(theta, sent, DT)
         for _ in range(4):
             client.stepSimulation()
     client.disconnect()
-    order = np.argsort(-state.lateral.window_id)  # static windows: the head window has the largest id
-    return state.lateral.amp[order], params.lateral.a0
+    lateral = state.plane(0, law.slots[0])
+    order = np.argsort(-lateral["window_id"])  # static windows: the head window has the largest id
+    return lateral["amp"][order], params.lateral.a0
 
 
 def test_wall_changes_the_window_at_the_contact_only(tmp_path):

@@ -4,15 +4,23 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from pydantic import ValidationError
 
 from harness.config.schema import ControllerConfig, DorsalPlaneConfig, ExperimentConfig, PlaneConfig, SnakeConfig
-from harness.control import compliance as law
+from harness.control import law
 from harness.control.build import controller_params
+from harness.control.law import Law
+from harness.control.params import FILTER_CODES
+from harness.core.names import MODE_NC, MODE_NDC, MODE_PDC
 from harness.experiment.plan import HASH_EXCLUDE, TrialSpec, config_hash
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from lawkit import fields, force_torque, one_plane, step_at  # noqa: E402
 
 DT = 1.0 / 60.0
 
@@ -22,43 +30,43 @@ def make(filter_name="NC", lateral=None, dorsal=None):
     return controller_params(SnakeConfig(), controller, filter_name, DT, (0.0, 0.0))
 
 
-def force_torque(plane: law.PlaneParams, state: law.PlaneState, t: float, force: np.ndarray) -> np.ndarray:
-    """Joint torques whose generalized force on the plane's live windows is `force` (least norm)."""
-    jac = law.jacobian(plane, state, t)
-    alive = state.window_id >= 0
-    ja = jac[alive]
-    return ja.T @ np.linalg.lstsq(ja @ ja.T, force[alive], rcond=None)[0]
-
-
-def run(plane, seconds, force_of, state=None, t0=0.0):
-    """Step `plane` for `seconds` with generalized forces force_of(state, t) (slots,); returns
-    (final state, [(t after the step, state)])."""
-    state = law.init_plane(plane) if state is None else state
+def run(ctl, seconds, force_of, state=None, t0=0.0):
+    """Step the one-plane law `ctl` for `seconds` with generalized forces force_of(plane's
+    fields, t) (slots,) [N m]; returns (final state, [(t after the step, the plane's fields)])."""
+    state = ctl.init() if state is None else state
     trace = []
     for k in range(int(round(seconds / DT))):
         t = t0 + k * DT
-        force = force_of(state, t)
-        tau = force_torque(plane, state, t, force) if np.any(force) else np.zeros(len(plane.s))
-        state, _ = law.step_plane(plane, state, t, DT, tau)
-        trace.append((t + DT, state))
+        force = force_of(fields(ctl, state), t)
+        tau = force_torque(ctl, state, t, force) if np.any(force) else np.zeros(ctl.params.n_joints)
+        state, _ = step_at(ctl, state, t, tau)
+        trace.append((t + DT, fields(ctl, state)))
     return state, trace
 
 
 def random_run(plane, steps, seed, scale=2.0):
     rng = np.random.default_rng(seed)
-    state = law.init_plane(plane)
+    ctl = one_plane(plane, DT)
+    state = ctl.init()
     states = []
     for k in range(steps):
-        state, theta = law.step_plane(plane, state, k * DT, DT, rng.normal(0.0, scale, len(plane.s)))
-        states.append((state, theta))
+        state, theta = step_at(ctl, state, k * DT, rng.normal(0.0, scale, len(plane.s)))
+        states.append((fields(ctl, state), theta))
     return states
 
 
-def assert_same_run(a, b, fields=("window_id", "amp", "amp_rate", "absition", "mode")):
+def assert_same_run(a, b, names=("window_id", "amp", "amp_rate", "absition", "mode")):
     for (sa, ta), (sb, tb) in zip(a, b):
-        for name in fields:
+        for name in names:
             np.testing.assert_array_equal(getattr(sa, name), getattr(sb, name), err_msg=name)
         np.testing.assert_array_equal(ta, tb)
+
+
+def regions_of(ctl, ids, t):
+    """law.region_of_windows of the plane: the region of each slot's window at time t (-1 empty)."""
+    out = np.empty(ctl.slots[0], dtype=np.int64)
+    law.region_of_windows(ctl.record[0], np.asarray(ids, dtype=np.int64), t, out)
+    return out.tolist()
 
 
 # ------------------------------------------------------------------------ absition_scope ---
@@ -71,11 +79,12 @@ def test_region_scope_with_static_windows_is_window_scope_to_the_bit():
         rng = np.random.default_rng(seed)
         return lambda state, t: 3.0 * np.sin([0.2 * t, 0.15 * t + 2.0, 0.1 * t + 4.0]) + rng.normal(0.0, 1.0, 3)
 
-    _, a = run(window, 60.0, slow_pushes(1))
-    _, b = run(region, 60.0, slow_pushes(1))
+    _, a = run(one_plane(window, DT), 60.0, slow_pushes(1))
+    _, b = run(one_plane(region, DT), 60.0, slow_pushes(1))
     a, b = [(s, 0) for _, s in a], [(s, 0) for _, s in b]
     assert_same_run(a, b)
-    assert {int(m) for s, _ in a for m in s.mode} == {law.MODE_NC, law.MODE_PDC, law.MODE_NDC}
+    assert {int(m) for s, _ in a for m in s.mode} == {MODE_NC, MODE_PDC, MODE_NDC}
+    assert all(len(s.region_absition) == 0 for s, _ in a[::100])  # window scope: no regions
     # static tile i covers region c - i
     for s, _ in b[::100]:
         np.testing.assert_array_equal(s.region_absition[region.c - s.window_id], s.absition)
@@ -87,44 +96,53 @@ def test_region_amplitudes_and_regions_of_windows_by_value():
     plane = make(lateral={"absition_scope": "region"}).lateral
     length = plane.window_length
     t = length / 4 / plane.speed
-    ids = [0, 1, 2, 3, 4]  # left edges at t: L/4 + (3 - id) L
-    amp = [0.5, 0.1, 0.2, 0.3, 0.4]
-    a_r = law.region_amplitudes(plane, ids, amp, t)
+    ctl = one_plane(plane, DT)
+    assert (plane.slots, plane.n0, plane.c) == (5, 3, 3)
+    ids = np.array([0, 1, 2, 3, 4])  # left edges at t: L/4 + (3 - id) L
+    amp = np.array([0.5, 0.1, 0.2, 0.3, 0.4])
+    a_r = [law.region_amplitude(ctl.record[0], ids, amp, t, g) for g in range(3)]
     # region 0 [0, L]: id 4 covers [-3L/4, L/4], id 3 [L/4, 5L/4]; and so on tailward
     np.testing.assert_allclose(a_r, [0.4 / 4 + 0.3 * 3 / 4, 0.3 / 4 + 0.2 * 3 / 4, 0.2 / 4 + 0.1 * 3 / 4], rtol=1e-12)
     # centres 15L/4 (clamped to the tail), 11L/4, 7L/4, 3L/4, -L/4 (clamped to the head)
-    assert law.region_of_windows(plane, ids, t) == [2, 2, 1, 0, 0]
-    assert law.region_of_windows(plane, [-1, 3], t) == [-1, 0]
+    assert regions_of(ctl, ids, t) == [2, 2, 1, 0, 0]
+    assert regions_of(ctl, [-1, 3, -1, -1, -1], t) == [-1, 0, -1, -1, -1]
 
 
 def test_region_absitions_stay_zero_without_torque():
     params = make("DS", lateral={"absition_scope": "region"}, dorsal={"absition_scope": "region"})
-    state = law.init_controller(params)
+    ctl = Law.of(params)
+    assert ctl.regions == (3, 3)
+    state = ctl.init()
     for _ in range(60 * 20):
-        state, _ = law.step(params, state, np.zeros(params.n_joints))
-    for plane in (state.lateral, state.dorsal):
-        np.testing.assert_allclose(plane.region_absition, 0.0, atol=1e-12)
-        assert np.all(plane.region_mode == law.MODE_NC)
-        assert plane.region_mode.dtype == np.int8 and plane.mode.dtype == np.int8  # as logged
+        state, _ = ctl.step(state, np.zeros(params.n_joints))
+    assert state.region_absition.shape == state.region_mode.shape == (2, 3)
+    np.testing.assert_allclose(state.region_absition, 0.0, atol=1e-12)
+    assert np.all(state.region_mode == MODE_NC)
+    assert state.region_mode.dtype == np.int64 and state.mode.dtype == np.int64  # as logged (law.state_dtype)
 
 
 @pytest.mark.parametrize("controller", ["NC", "DS"])
 def test_window_scope_carries_no_region_state(controller):
+    # the records keep one padding region column, marked "no region" (-1) and never written
     params = make(controller)
-    state = law.init_controller(params)
+    ctl = Law.of(params)
+    assert ctl.regions == (0, 0)
+    state = ctl.init()
     for _ in range(90):
-        state, _ = law.step(params, state, np.full(params.n_joints, 0.3))
-    for plane in (state.lateral, state.dorsal):
-        assert plane.region_absition is None and plane.region_mode is None
-        assert plane.window_id.dtype == np.int64
+        state, _ = ctl.step(state, np.full(params.n_joints, 0.3))
+    assert state.region_mode.tolist() == [[-1], [-1]] and state.region_absition.tolist() == [[0.0], [0.0]]
+    for p in (0, 1):
+        plane = state.plane(p, ctl.slots[p])
+        assert len(plane["region_absition"]) == 0 and len(plane["region_mode"]) == 0
+        assert plane["window_id"].dtype == np.int64
 
 
-def head_squeeze(plane, newtons):
+def head_squeeze(ctl, newtons):
     """A generalized force on whichever window has its centre in the head region (a rock pair
     squeezing the head third of the body while the windows travel through it)."""
 
     def force_of(state, t):
-        regions = law.region_of_windows(plane, state.window_id.tolist(), t)
+        regions = regions_of(ctl, state.window_id, t)
         return np.array([newtons if r == 0 and i >= 0 else 0.0 for r, i in zip(regions, state.window_id)])
 
     return force_of
@@ -136,24 +154,25 @@ def test_head_squeeze_trips_ds_only_with_region_scope():
     integrates about -0.5 rad per second and trips PDC there."""
     window = make("DS").lateral
     region = make("DS", lateral={"absition_scope": "region"}).lateral
-    _, trace_w = run(window, 20.0, head_squeeze(window, -3.0))
-    assert all(np.all(s.mode[s.window_id >= 0] == law.MODE_NC) for _, s in trace_w)
+    window_ctl, region_ctl = one_plane(window, DT), one_plane(region, DT)
+    _, trace_w = run(window_ctl, 20.0, head_squeeze(window_ctl, -3.0))
+    assert all(np.all(s.mode[s.window_id >= 0] == MODE_NC) for _, s in trace_w)
     lowest = min(float(np.min(s.absition[s.window_id >= 0])) for _, s in trace_w)
     assert window.lower < lowest < -0.3
 
-    _, trace_r = run(region, 20.0, head_squeeze(region, -3.0))
+    _, trace_r = run(region_ctl, 20.0, head_squeeze(region_ctl, -3.0))
     head = np.array([s.region_absition[0] for _, s in trace_r])
     modes = np.array([s.region_mode for _, s in trace_r])
-    first_pdc = int(np.argmax(modes[:, 0] == law.MODE_PDC))
-    assert modes[first_pdc, 0] == law.MODE_PDC
+    first_pdc = int(np.argmax(modes[:, 0] == MODE_PDC))
+    assert modes[first_pdc, 0] == MODE_PDC
     assert head[first_pdc - 1] < region.lower <= head[first_pdc - 2]  # latched on the absition before the step
     assert 2.0 < trace_r[first_pdc][0] < 6.0
-    assert np.all(modes[:, 1:] == law.MODE_NC)  # mid-section and tail untouched
+    assert np.all(modes[:, 1:] == MODE_NC)  # mid-section and tail untouched
     # never reset: across window births the head absition moves by at most one step's increment
     assert np.max(np.abs(np.diff(head))) <= region.max_amp * DT
     # while the head is in PDC, exactly the window whose centre is in the head region is filtered
     for t, s in trace_r[first_pdc : first_pdc + 60]:
-        regions = law.region_of_windows(region, s.window_id.tolist(), t - DT)
+        regions = regions_of(region_ctl, s.window_id, t - DT)
         for slot, r in enumerate(regions):
             if r >= 0:
                 assert s.mode[slot] == s.region_mode[r]
@@ -193,7 +212,7 @@ def test_dorsal_pdc_by_curvature_bends_either_way_and_holds():
     results = {}
     for sense in ("amplitude", "curvature"):
         plane = make("PDC", dorsal={**STATIC_DORSAL, "directional_sense": sense}).dorsal
-        _, trace = run(plane, 8.0, two_window_push(plane, -2.0, +2.0, until=4.0))
+        _, trace = run(one_plane(plane, DT), 8.0, two_window_push(plane, -2.0, +2.0, until=4.0))
         head, tail = plane.c, 0
         results[sense] = [(t, float(s.amp[s.window_id == head][0]), float(s.amp[s.window_id == tail][0])) for t, s in trace]
     f_over_k = 2.0 / 20.0  # dorsal K = 20 N m/rad
@@ -212,10 +231,12 @@ def test_dorsal_ndc_by_curvature_unbends_to_zero_and_stops():
     finals = {}
     for sense in ("amplitude", "curvature"):
         nc = make("NC", dorsal={**STATIC_DORSAL, "directional_sense": sense}).dorsal
-        state, _ = run(nc, 4.0, two_window_push(nc, -2.0, 0.0, until=4.0))
-        bent = float(state.amp[state.window_id == nc.c][0])
-        ndc = dataclasses.replace(nc, filter=law.FILTER_CODES["NDC"])
-        state, trace = run(ndc, 4.0, two_window_push(ndc, +4.0, 0.0, until=8.0), state, t0=4.0)
+        nc_ctl = one_plane(nc, DT)
+        state, _ = run(nc_ctl, 4.0, two_window_push(nc, -2.0, 0.0, until=4.0))
+        got = fields(nc_ctl, state)
+        bent = float(got.amp[got.window_id == nc.c][0])
+        ndc = dataclasses.replace(nc, filter=FILTER_CODES["NDC"])
+        state, trace = run(one_plane(ndc, DT), 4.0, two_window_push(ndc, +4.0, 0.0, until=8.0), state, t0=4.0)
         finals[sense] = (bent, [float(s.amp[s.window_id == nc.c][0]) for _, s in trace])
     bent, amp_sense = finals["amplitude"]
     assert bent == pytest.approx(-0.1, rel=0.02)
@@ -231,9 +252,9 @@ def pdc_episodes(trace, slot):
     modes = [(t, int(s.mode[slot])) for t, s in trace]
     out, start = [], None
     for t, m in modes:
-        if m == law.MODE_PDC and start is None:
+        if m == MODE_PDC and start is None:
             start = t
-        elif m != law.MODE_PDC and start is not None:
+        elif m != MODE_PDC and start is not None:
             out.append((start, t))
             start = None
     return out + ([(start, None)] if start is not None else [])
@@ -248,9 +269,10 @@ def test_threshold_nominal_bounds_a_pdc_episode():
     push = lambda plane: (lambda state, t: np.where(state.window_id == plane.c, -3.0, 0.0))
     fixed = make("DS", lateral={"window_travel": False}).lateral
     thresh = make("DS", lateral={"window_travel": False, "mode_nominal": "threshold"}).lateral
-    slot = int(np.flatnonzero(law.init_plane(fixed).window_id == fixed.c)[0])
-    _, trace_f = run(fixed, 30.0, push(fixed))
-    _, trace_t = run(thresh, 30.0, push(thresh))
+    fixed_ctl = one_plane(fixed, DT)
+    slot = int(np.flatnonzero(fields(fixed_ctl, fixed_ctl.init()).window_id == fixed.c)[0])
+    _, trace_f = run(fixed_ctl, 30.0, push(fixed))
+    _, trace_t = run(one_plane(thresh, DT), 30.0, push(thresh))
     episodes = pdc_episodes(trace_f, slot)
     assert len(episodes) == 1 and episodes[0][1] is None
     assert trace_f[-1][1].absition[slot] < 5 * fixed.lower
@@ -266,7 +288,7 @@ def test_threshold_nominal_bounds_a_pdc_episode():
         assert next_start - end == pytest.approx(nc_s, abs=4 * DT)
     # the other windows never leave NC
     others = [k for k in range(thresh.slots) if k != slot]
-    assert all(np.all(s.mode[others] == law.MODE_NC) for _, s in trace_t)
+    assert all(np.all(s.mode[others] == MODE_NC) for _, s in trace_t)
 
 
 @pytest.mark.parametrize("filter_name", ["NC", "PDC", "NDC"])

@@ -55,5 +55,5 @@ def test_every_module_that_compiles_is_mutated() -> None:
     modules = _compiling_modules()
     assert "harness/robot/kinematics.py" in modules and "points" in modules["harness/robot/kinematics.py"]
     only = set(re.findall(r'"([^"]+)"', _only_mutate((ROOT / "pyproject.toml").read_text(encoding="utf-8"))))
-    assert "harness/control/compliance.py" in only
+    assert "harness/control/law.py" in only
     assert sorted(set(modules) - only) == []

@@ -102,7 +102,7 @@ def test_a_plugin_trial_hashes_its_name_and_version(lab, tmp_path):
     assert config_hash(cfg, TrialSpec("NC_p00_r00", "NC", 0, 0, False)) == config_hash(ExperimentConfig(), TrialSpec("NC_p00_r00", "NC", 0, 0, False))
 
 
-def test_the_paper_controller_through_the_protocol_is_the_compiled_law():
+def test_the_paper_controller_through_the_protocol_is_the_law():
     cfg = ExperimentConfig()
     robot = robot_of(cfg.snake, 1 / 60)
     assert isinstance(robot, Robot) and robot.n_joints == 16 and robot.lateral_joints == tuple(range(0, 16, 2))
@@ -110,9 +110,9 @@ def test_the_paper_controller_through_the_protocol_is_the_compiled_law():
     import numpy as np
 
     from harness.control.build import controller_params
-    from harness.control.compiled import CompiledLaw
+    from harness.control.law import Law
 
-    law = CompiledLaw.of(controller_params(cfg.snake, cfg.controller, "DS", 1 / 60))
+    law = Law.of(controller_params(cfg.snake, cfg.controller, "DS", 1 / 60))
     state = law.init()
     tau = np.linspace(-1, 1, 16)
     for k in range(5):
