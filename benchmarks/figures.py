@@ -326,7 +326,7 @@ def lay_like_harness(ctx: Context, scene: Scene) -> None:
     seeds = ctx.seeds()
     pose_rng, repeat_rng = seeds.pose_rng(), seeds.repeat_rng()
     pose = jitter_pose(draw_pose(ctx.cfg, pose_rng), ctx.cfg, repeat_rng)
-    lay_snake(ctx.cfg, scene.client, scene.snake, pose, np.zeros(scene.snake.n_joints), pose_rng)
+    lay_snake(ctx.cfg, scene.engine, pose, np.zeros(scene.snake.n_joints), pose_rng)
 
 
 def raw_trial(ctx: Context, commands: Commands) -> tuple[TrialTiming, np.ndarray]:

@@ -102,6 +102,7 @@ def main(argv: list[str]) -> int:
     from harness.experiment.render import FollowCamera, FrameRenderer
     from harness.robot.snake import Snake
     from harness.robot.urdf import write_snake_urdf
+    from harness.sim.engine import BulletEngine
     from harness.sim.scene import Pose, lay_snake
     from harness.core.bullet import new_client
     from harness.worlds import build_world, default_cache_dir, world_recipe
@@ -115,10 +116,10 @@ def main(argv: list[str]) -> int:
     print(f"recipe: cache {info['cache']}, {time.perf_counter() - start:.1f} s, {recipe.n_rocks} rocks", flush=True)
 
     client = new_client(cfg.trial.physics_rate_hz)
-    build_world(client, cfg.world, seed, cache_dir)
+    world = build_world(client, cfg.world, seed, cache_dir)
     snake = Snake.spawn(client, cfg.snake, write_snake_urdf(cfg.snake, cache_dir / "urdf"), (0.0, 0.0, 1.0), 0.0)
     q0 = np.zeros(snake.n_joints)
-    lay_snake(cfg, client, snake, Pose(0.0, 0.0, 0.0), q0, np.random.default_rng(cfg.seed))
+    lay_snake(cfg, BulletEngine(client, snake, world.ground_id), Pose(0.0, 0.0, 0.0), q0, np.random.default_rng(cfg.seed))
     for _ in range(int(cfg.trial.physics_rate_hz)):
         client.stepSimulation()
     camera = FollowCamera(client, cfg.video.camera, WIDTH, HEIGHT)

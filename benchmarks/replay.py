@@ -134,7 +134,7 @@ def laid_scene(setup: Setup) -> tuple[Scene, np.random.Generator]:
     pose_rng, repeat_rng = seeds.pose_rng(), seeds.repeat_rng()
     scene = build_scene(cfg, seeds.world, setup.cache_dir)
     n = scene.snake.n_joints
-    lay_snake(cfg, scene.client, scene.snake, jitter_pose(draw_pose(cfg, pose_rng), cfg, repeat_rng), np.zeros(n), pose_rng)
+    lay_snake(cfg, scene.engine, jitter_pose(draw_pose(cfg, pose_rng), cfg, repeat_rng), np.zeros(n), pose_rng)
     sent = np.zeros(n)
     for _ in range(int(round(cfg.trial.settle_s / setup.dt))):
         sent = scene.snake.command(np.zeros(n), sent, setup.dt)

@@ -134,7 +134,7 @@ class SnakeEnv(gymnasium.Env):
         self._scene = scene = build_scene(cfg, seeds.world, self.cache_dir)
         q0 = np.zeros(self.n_joints)
         start = start_pose(cfg, seeds)
-        placed = lay_snake(cfg, scene.client, scene.snake, start.jittered, q0, start.pose_rng)
+        placed = lay_snake(cfg, scene.engine, start.jittered, q0, start.pose_rng)
         self._sensor = TorqueSensor.create(cfg.snake.sensor, self.n_joints, self.dt, start.repeat_rng)
         self._sent = np.array(settle_robot(cfg, scene, q0, self.dt), dtype=float)
         self._rates = np.zeros(self.n_joints)
@@ -161,10 +161,10 @@ class SnakeEnv(gymnasium.Env):
             raise HarnessError(f"action: expected {self.n_joints} set-points, got shape {target.shape}")
         previous = self._sent.copy()
         slew_limit(target, previous, self.robot["slew_step"], self.robot["joint_limit"], self.dt, self._sent, self._rates)
-        scene = self._scene
-        scene.snake.send(self._sent.tolist(), self._rates.tolist())
+        engine = self._scene.engine
+        engine.send(self._sent.tolist(), self._rates.tolist())
         for _ in range(self.cfg.trial.substeps):
-            scene.client.stepSimulation()
+            engine.step()
         self._k += 1
         reading = self._read()
         cx, cy = self._centroid[0], self._centroid[1]
@@ -182,18 +182,14 @@ class SnakeEnv(gymnasium.Env):
 
     def close(self) -> None:
         if self._scene is not None:
-            self._scene.client.disconnect()
+            self._scene.close()
             self._scene = None
 
     # ----------------------------------------------------------------------- internals ---
     def _read(self) -> np.ndarray:
-        """Read PyBullet as a trial's step does: the links' motion (centroid, stability numbers)
+        """Read the engine as a trial's step does: the links' motion (centroid, stability numbers)
         and the sensor's reading (tau_ext) of this step."""
-        client, snake = self._scene.client, self._scene.snake
-        q, qd, _, tau_motor = zip(*client.getJointStates(snake.body_id, snake.joint_indices))
-        pos, orn = client.getBasePositionAndOrientation(snake.body_id)
-        lin, ang = client.getBaseVelocity(snake.body_id)
-        reading = np.array(pos + orn + lin + ang + q + qd + tau_motor)
+        reading = self._scene.engine.read()
         n = self.n_joints
         m = n + 1
         centres, coms, speeds = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
@@ -201,7 +197,7 @@ class SnakeEnv(gymnasium.Env):
         points(reading, r["joint_x"], r["lateral"], r["centre_x"], r["com_x"], centres, coms, speeds)
         cx, cy, cz, top, farthest, lowest, total = reduce(centres, speeds)
         q_arr, qd_arr = reading[kernel.BASE : kernel.BASE + n], reading[kernel.BASE + n : kernel.BASE + 2 * n]
-        for a, b in zip(q, qd):  # the kernel's sum, in its order (only its finiteness matters)
+        for a, b in zip(q_arr.tolist(), qd_arr.tolist()):  # the kernel's sum, in its order (only its finiteness matters)
             total += a + b
         total += cx + cy + cz
         self._centroid = np.array((cx, cy, cz))

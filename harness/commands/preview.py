@@ -78,7 +78,7 @@ def preview(
         if with_snake:
             q0 = np.zeros(cfg.snake.modules)  # laid straight, as in a trial
             start = start_pose(cfg, trial_seeds(cfg.seed, cfg.world.seed, 0, 0))
-            pose = lay_snake(cfg, client, scene.snake, start.jittered, q0, start.pose_rng)
+            pose = lay_snake(cfg, scene.engine, start.jittered, q0, start.pose_rng)
             centre = [pose.x, pose.y, 0.0]
         else:
             client.removeBody(scene.snake.body_id)

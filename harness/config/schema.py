@@ -535,6 +535,11 @@ class ExperimentConfig(Strict):
         description="controller the others are compared with, pair by pair, in the tables; "
         "null = NC when it is run, else the first of `controllers`",
     )
+    engine: Literal["pybullet", "mujoco"] = Field(
+        "pybullet",
+        description="physics engine: pybullet (the default) or mujoco (optional extra `.[mujoco]`; docs/MODEL.md, "
+        "'MuJoCo'); it enters a trial's hash only when it is not pybullet",
+    )
     world: WorldConfig = Field(default_factory=FlatWorld, description="world (world.file names a world YAML)")
     snake: SnakeConfig = Field(default_factory=SnakeConfig, description="robot")
     controller: ControllerConfig = Field(default_factory=ControllerConfig, description="controller parameters")
@@ -594,6 +599,8 @@ class ExperimentConfig(Strict):
             missing = [c for c in pair if c not in self.controllers]
             if missing:
                 raise ValueError(f"analysis.pairs.{i}: {', '.join(missing)} not in controllers {self.controllers}")
+        if self.engine == "mujoco":
+            self._check_mujoco()
         if self.trial.piles > 1 and self.world.type == "flat":
             raise ValueError(f"trial.piles: {self.trial.piles} piles need a world with a seed (rock_pile, peg_array), not flat")
         for name in self.controllers:
@@ -609,6 +616,22 @@ class ExperimentConfig(Strict):
                         "nominal_amplitude_rad is 0 and DS is used (+-2 A0 collapses to 0)"
                     )
         return self
+
+
+    def _check_mujoco(self) -> None:
+        """What the MuJoCo model (harness/sim/mjcf.py) does not express, named by field."""
+        if self.snake.actuator.velocity_gain != 1.0:
+            raise ValueError(
+                f"snake.actuator.velocity_gain: {self.snake.actuator.velocity_gain} with engine mujoco; its servo "
+                "reproduces Bullet's motor at velocity_gain 1 only"
+            )
+        if not getattr(self.world, "freeze", True):
+            raise ValueError("world.freeze: false (loose rocks) with engine mujoco: not supported; the pile is static there")
+        if self.video.enabled and self.video.renderer in ("tiny", "egl"):
+            raise ValueError(
+                f"video.renderer: {self.video.renderer} is PyBullet's renderer; with engine mujoco video is drawn by the "
+                "OpenGL renderer (auto or gl)"
+            )
 
 
 def _varied(controller: ControllerConfig, changes: dict[str, Any]) -> ControllerConfig:

@@ -162,6 +162,8 @@ def execute_trial(
         plot_error=plot_error,
         finished=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
     )
+    if "engine" in result.info:  # engine mujoco (PyBullet's records keep their fields)
+        record.update(engine=result.info["engine"], mjcf_sha256=result.info["mjcf_sha256"])
     atomic_write_json(trial_dir / "trial.json", record)
     return record
 
@@ -220,10 +222,10 @@ def code_provenance() -> dict:
 
 
 RESULT_PACKAGES = (
-    "harness", "pybullet", "numpy", "numba", "llvmlite", "scipy", "trimesh",
+    "harness", "pybullet", "mujoco", "numpy", "numba", "llvmlite", "scipy", "trimesh",
     "opencv-python-headless", "moderngl", "pydantic", "matplotlib", "pyyaml",
 )  # fmt: skip
-"""Installed packages whose version can change a result or an output: the physics (pybullet),
+"""Installed packages whose version can change a result or an output: the physics (pybullet, mujoco),
 the compiled law's last bits (numba, llvmlite), the rocks (numpy, scipy's qhull under trimesh),
 the videos and pictures (opencv, moderngl, matplotlib), the configs (pydantic, pyyaml)."""
 
@@ -378,6 +380,7 @@ def run_manifest(cfg: ExperimentConfig, setup: dict, common: dict, planned: int,
         "trials": {"planned": planned, "skipped_finished": planned - todo, "to_run": todo},
         "world": {"type": cfg.world.type, "seed": world_seed(cfg.seed, cfg.world.seed), "build": setup["world_info"]},
         "robot": {"urdf_sha256": urdf_sha256(cfg.snake)},
+        **({"engine": cfg.engine} if cfg.engine != "pybullet" else {}),
         "friction_offsets": setup["offsets"],
         **({"variants": {
             name: {**v.model_dump(mode="json"), "friction_offsets": setup["offsets_by_controller"][name]}

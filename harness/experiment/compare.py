@@ -30,6 +30,7 @@ from typing import Sequence
 import numpy as np
 import yaml
 
+from harness.config.schema import ExperimentConfig
 from harness.core.atomic import atomic_write_text
 from harness.core.errors import HarnessError
 from harness.experiment import plots
@@ -87,8 +88,20 @@ def _read_run(path: Path, label: str) -> Run:
         raise HarnessError(f"{path / 'trials.csv'}: no trials")
     resolved = path / "config.resolved.yaml"
     config = (yaml.safe_load(resolved.read_text(encoding="utf-8")) or {}) if resolved.is_file() else {}
+    config = _with_defaults(config)
     seed = config.get("seed")
     return Run(label, path, rows, int(seed) if isinstance(seed, int) else None, config)
+
+
+def _with_defaults(config: dict) -> dict:
+    """The resolved config with the schema's defaults for the fields it predates (a folder
+    written before `engine` existed ran PyBullet, the default), so --by reads every key; the
+    config as read when the schema no longer reads it."""
+    try:
+        full = ExperimentConfig.model_validate(config).model_dump(mode="json")
+    except (ValueError, TypeError):
+        return config
+    return {**full, **config} if isinstance(config, dict) else config
 
 
 def read_runs(paths: Sequence[Path]) -> list[Run]:

@@ -9,6 +9,7 @@ results (even in the last bits), so that resume never mixes trials of old and ne
 
 from __future__ import annotations
 
+import importlib.util
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,11 +29,12 @@ without BLAS) and the planar displacement in Python floats; 4: the contacts per 
 (bare modules on the peg board, the skin at along ratio 0.75 in the pile: docs/MODEL.md,
 "Contacts per environment"), the model frozen in results/paper/PROPULSION.md."""
 HASH_EXCLUDE = {
-    "name": True, "controllers": True, "variants": True, "reference_controller": True, "video": True,
+    "name": True, "engine": True, "controllers": True, "variants": True, "reference_controller": True, "video": True,
     "analysis": True, "trial": {"poses", "repeats", "piles", "wall_time_limit_s"},
 }  # fmt: skip
 """Config fields that do not change a trial's result: names, which trials exist, the reference
-and the comparisons of the tables, video, the wall-clock limit. A variant's trial is hashed from
+and the comparisons of the tables, video, the wall-clock limit. The engine enters the hash apart,
+and only when it is not the default (`config_hash`), so PyBullet trials keep their hashes. A variant's trial is hashed from
 the config it runs with (`ExperimentConfig.for_controller`), so the variants themselves are
 outside."""
 
@@ -100,8 +102,10 @@ def trial_id(controller: str, pose: int, repeat: int, pile: int = 0) -> str:
 
 
 def check_plugins(cfg: ExperimentConfig, where: str = "") -> None:
-    """Load every plug-in controller of the config (one-line HarnessError naming it when one
-    cannot be loaded), before anything is built or written."""
+    """Load every plug-in controller of the config, and find the engine's package (one-line
+    HarnessError naming it when one cannot be loaded), before anything is built or written."""
+    if cfg.engine == "mujoco" and importlib.util.find_spec("mujoco") is None:
+        raise HarnessError(f"{where}engine: mujoco needs the MuJoCo package, which is not installed: pip install -e '.[mujoco]'")
     for name in cfg.plugins:
         try:
             plugins.version_of(name)
@@ -122,6 +126,8 @@ def config_hash(cfg: ExperimentConfig, spec: TrialSpec, version: int = RECORD_VE
     run_cfg, law = cfg.for_controller(spec.controller)
     payload = run_cfg.model_dump(mode="json", exclude=HASH_EXCLUDE)
     keyed = {"v": version, "cfg": payload, "controller": hashed_controller(law), "pose": spec.pose, "repeat": spec.repeat}
+    if cfg.engine != "pybullet":
+        keyed["engine"] = cfg.engine
     return canonical_hash(keyed if spec.pile == 0 else {**keyed, "pile": spec.pile})
 
 

@@ -217,12 +217,15 @@ def frame_source(scene: Any, cfg: VideoConfig, ground_half_size_m: float, thread
     where they are (a warning for "gl")."""
     plan = plan_renderer(cfg.renderer, kind_of(scene.world.config).moving_obstacles(scene.world.config))
     say = log.warning if plan.warn else log.info
+    engine = getattr(scene.engine, "name", "pybullet")
     if plan.reason is not None:
         say(plan.reason)
     elif plan.opengl:
         try:
             gl = GLRenderer(cfg.width, cfg.height, threads=threads)
         except RendererUnavailable as exc:
+            if engine != "pybullet":  # PyBullet's renderers see no MuJoCo bodies
+                raise RendererUnavailable(f"engine {engine} draws video with the OpenGL renderer only, and it cannot start here: {exc}") from None
             say("OpenGL renderer unavailable (%s); using TinyRenderer", exc)
         else:
             try:
@@ -232,6 +235,8 @@ def frame_source(scene: Any, cfg: VideoConfig, ground_half_size_m: float, thread
                 gl.close()
                 raise
             return GLFrames(gl, scene.snake)
+    if engine != "pybullet":
+        raise RendererUnavailable(f"engine {engine} draws video with the OpenGL renderer only ({plan.reason or 'not planned'})")
     return FrameRenderer(scene.client, scene.renderer or RENDERER_TINY, cfg.width, cfg.height)
 
 

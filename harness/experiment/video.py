@@ -618,8 +618,7 @@ class VideoRecorder:
             return
         c = self._client
         try:
-            position, orientation = c.getBasePositionAndOrientation(snake.body_id)
-            states = c.getJointStates(snake.body_id, snake.joint_indices)
+            position, orientation = snake.base_pose()
             poses = None
             if record_obstacles and len(obstacle_ids) > 0:
                 if self._records.obstacle_ids is None:
@@ -635,7 +634,7 @@ class VideoRecorder:
                 camera_target=target,
                 base_position=np.asarray(position),
                 base_orientation=np.asarray(orientation),
-                joint_angles=np.fromiter((s[0] for s in states), float, len(states)),
+                joint_angles=snake.joint_angles(),
                 displacement_m=np.float64(displacement_m),
                 lateral_modes=lateral,
                 dorsal_modes=dorsal,
@@ -703,6 +702,9 @@ class VideoObserver:
             threads = None if mp.current_process().name == "MainProcess" else 1
             source = frame_source(scene, self.video, scene.world.config.extent_m + GROUND_VISUAL_MARGIN_M, threads)
         except Exception as exc:  # noqa: BLE001 - the recorder falls back to PyBullet's renderer
+            if getattr(scene.engine, "name", "pybullet") != "pybullet":  # nothing to fall back to: no video
+                log.warning("video: %s; this trial has no video", exc)
+                return
             log.warning("video renderer set-up failed (%s); using PyBullet's", exc)
         self._recorder = VideoRecorder(
             scene.client, self.video, self.trial_dir, scene.renderer, controller, self.overview_target, source=source

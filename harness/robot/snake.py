@@ -165,6 +165,14 @@ class Snake:
         q, qd, _, tau = zip(*self._api["joint_states"](self.body_id, self.joint_indices))
         return q, qd, tau
 
+    def base_pose(self) -> tuple[tuple, tuple]:
+        """The base's position [m] and orientation (x, y, z, w)."""
+        return self._api["base_pose"](self.body_id)
+
+    def joint_angles(self) -> np.ndarray:
+        """q (joints,) [rad]."""
+        return np.fromiter((s[0] for s in self._api["joint_states"](self.body_id, self.joint_indices)), float, self.n_joints)
+
     def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
         """Link frame positions (N+1, 3) and orientations (N+1, 4), base first."""
         api = self._api

@@ -48,6 +48,8 @@ def calibration_key(cfg: ExperimentConfig) -> str:
         "calibration": cfg.controller.calibration.model_dump(mode="json"),
         "rates": [cfg.trial.physics_rate_hz, cfg.trial.control_rate_hz],
     }
+    if cfg.engine != "pybullet":  # each engine calibrates its own ground friction; PyBullet keeps its keys
+        payload["engine"] = cfg.engine
     return canonical_hash(payload)
 
 

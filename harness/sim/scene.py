@@ -14,22 +14,25 @@ all call it.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from harness.config.schema import ExperimentConfig
 from harness.core.bullet import new_client, prepare_renderer
 from harness.core.errors import WorldBuildError
-from harness.robot.snake import Snake, heading_quaternion
+from harness.robot.snake import Snake
 from harness.robot.urdf import urdf_sha256, write_snake_urdf
-from harness.worlds import World, build_world, default_cache_dir
+from harness.sim.engine import BulletEngine, Engine
+from harness.worlds import World, build_world, default_cache_dir, world_recipe
+from harness.worlds.build import GROUND_VISUAL_MARGIN_M
 from harness.worlds.kind import kind_of
 
 log = logging.getLogger(__name__)
 
-PENETRATION_TOLERANCE_M = 0.002
 RAISE_STEP_M = 0.005
 MAX_RAISE_M = 1.5
 MAX_POSE_DRAWS = 200
@@ -79,47 +82,24 @@ def start_pose(cfg: ExperimentConfig, seeds) -> StartPose:
     return StartPose(base, jitter_pose(base, cfg, repeat_rng), pose_rng, repeat_rng)
 
 
-def _penetrates(client, snake: Snake) -> bool:
-    client.performCollisionDetection()
-    for contact in client.getContactPoints(bodyA=snake.body_id):
-        other = contact[2]
-        if contact[8] < -PENETRATION_TOLERANCE_M:
-            if other != snake.body_id or abs(contact[3] - contact[4]) > 1:
-                return True
-    return False
-
-
-def place_snake(client, snake: Snake, pose: Pose, q0: np.ndarray) -> Pose:
-    """Lay the snake at the pose's (x, y, heading) in shape q0, on the ground; returns its z."""
-    orn = heading_quaternion(pose.heading)
-    z = snake.cfg.diameter_m / 2 + 0.001
-    snake.reset_joints(q0)
-    client.resetBasePositionAndOrientation(snake.body_id, (0.0, 0.0, z), orn)
-    centre = snake.centroid()
-    base = np.array([pose.x - centre[0], pose.y - centre[1], z])
-    client.resetBasePositionAndOrientation(snake.body_id, base.tolist(), orn)
-    return Pose(pose.x, pose.y, pose.heading, float(z))
-
-
-def lay_snake(cfg: ExperimentConfig, client, snake: Snake, pose: Pose, q0: np.ndarray, rng: np.random.Generator) -> Pose:
+def lay_snake(cfg: ExperimentConfig, engine: Engine, pose: Pose, q0: np.ndarray, rng: np.random.Generator) -> Pose:
     """Place the snake without interpenetration (see the module docstring)."""
-    placed = place_snake(client, snake, pose, q0)
-    if not _penetrates(client, snake):
-        return placed
+    z = engine.place(pose.x, pose.y, pose.heading, q0)
+    if not engine.penetrates():
+        return Pose(pose.x, pose.y, pose.heading, z)
     if kind_of(cfg.world).blocked_start == "raise":
-        base, orn = client.getBasePositionAndOrientation(snake.body_id)
         raised = 0.0
         while raised < MAX_RAISE_M:
             raised += RAISE_STEP_M
-            client.resetBasePositionAndOrientation(snake.body_id, (base[0], base[1], base[2] + raised), orn)
-            if not _penetrates(client, snake):
-                return Pose(pose.x, pose.y, pose.heading, float(base[2] + raised))
+            z = engine.raise_base(raised)
+            if not engine.penetrates():
+                return Pose(pose.x, pose.y, pose.heading, z)
         raise WorldBuildError(f"world: the robot cannot be laid clear of the rocks at ({pose.x:.2f}, {pose.y:.2f})")
     for _ in range(MAX_POSE_DRAWS):
         pose = draw_pose(cfg, rng)
-        placed = place_snake(client, snake, pose, q0)
-        if not _penetrates(client, snake):
-            return placed
+        z = engine.place(pose.x, pose.y, pose.heading, q0)
+        if not engine.penetrates():
+            return Pose(pose.x, pose.y, pose.heading, z)
     raise WorldBuildError(
         f"world.start_region: no collision-free start pose in {MAX_POSE_DRAWS} draws "
         "(obstacles too dense for the robot's starting shape)"
@@ -129,12 +109,24 @@ def lay_snake(cfg: ExperimentConfig, client, snake: Snake, pose: Pose, q0: np.nd
 @dataclass
 class Scene:
     client: object
+    """The PyBullet client (with engine mujoco: a client without bodies, for the video's camera
+    matrices)."""
     world: World
-    snake: Snake
+    snake: Any
+    """The robot: `harness.robot.snake.Snake` in PyBullet, `MujocoBody` in MuJoCo (what observers
+    read: `cfg`, `link_poses`, `base_pose`, `joint_angles`)."""
     renderer: str | None
     """"tiny" or "egl" when prepared for video (see `prepare_renderer`), else None."""
     urdf_sha256: str = ""
-    """sha256 of the robot's URDF file (`robot.urdf.urdf_sha256`)."""
+    """sha256 of the robot's model: its URDF file (`robot.urdf.urdf_sha256`) in PyBullet, the
+    whole MJCF text in MuJoCo."""
+    engine: Engine | None = None
+    """The physics (`harness.sim.engine`)."""
+
+    def close(self) -> None:
+        if self.engine is not None and self.engine.name != "pybullet":
+            self.engine.close()
+        self.client.disconnect()
 
 
 def urdf_dir(cache_dir: Path | None) -> Path:
@@ -144,7 +136,9 @@ def urdf_dir(cache_dir: Path | None) -> Path:
 
 def build_scene(cfg: ExperimentConfig, world_seed: int, cache_dir: Path | None, video=None) -> Scene:
     """Fresh client, renderer (when `video`, the video settings, is given), world, and the snake
-    (not yet placed)."""
+    (not yet placed), in the config's engine."""
+    if cfg.engine == "mujoco":
+        return _mujoco_scene(cfg, world_seed, cache_dir)
     client = new_client(cfg.trial.physics_rate_hz)
     try:
         renderer = prepare_renderer(client, video) if video is not None else None
@@ -154,4 +148,18 @@ def build_scene(cfg: ExperimentConfig, world_seed: int, cache_dir: Path | None, 
     except BaseException:
         client.disconnect()
         raise
-    return Scene(client=client, world=world, snake=snake, renderer=renderer, urdf_sha256=urdf_sha256(cfg.snake))
+    return Scene(client, world, snake, renderer, urdf_sha256(cfg.snake), BulletEngine(client, snake, world.ground_id))
+
+
+def _mujoco_scene(cfg: ExperimentConfig, world_seed: int, cache_dir: Path | None) -> Scene:
+    """The MuJoCo scene: the world's recipe (cached, built by PyBullet like every recipe), the
+    model of `harness.sim.mjcf`, and a PyBullet client without bodies for the video's camera."""
+    from harness.sim.mujoco_engine import MujocoBody, MujocoEngine  # MuJoCo is optional
+
+    start = time.perf_counter()
+    recipe, info = world_recipe(cfg.world, world_seed, cache_dir)
+    engine = MujocoEngine.build(cfg, recipe, info["recipe_sha256"], cfg.world.extent_m + GROUND_VISUAL_MARGIN_M)
+    info["build_wall_s"] = time.perf_counter() - start
+    world = World(cfg.world, world_seed, recipe, -1, [], info)
+    client = new_client(cfg.trial.physics_rate_hz)
+    return Scene(client, world, MujocoBody(engine, cfg.snake), None, engine.xml_sha256, engine)

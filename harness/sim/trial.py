@@ -40,9 +40,10 @@ from harness.control.plugins import Sensed, build_plugin, robot_of
 from harness.core.names import CONTROLLERS, EMPTY_SLOT
 from harness.core.seeds import TrialSeeds
 from harness.robot.sensing import TorqueSensor
-from harness.robot.snake import Snake, slew_limit
+from harness.robot.snake import slew_limit
 from harness.sim import kernel
-from harness.sim.metrics import contact_forces, read_contacts, score, stability_problem
+from harness.sim.engine import Engine
+from harness.sim.metrics import score, stability_problem
 from harness.sim.scene import Scene, build_scene, lay_snake, start_pose
 from harness.sim.timeseries import TrialSeries
 from harness.worlds.kind import kind_of
@@ -59,7 +60,8 @@ class StepView:
 
     t: float
     """Simulated time [s]."""
-    snake: Snake
+    snake: Any
+    """The robot (`Scene.snake`)."""
     centroid: np.ndarray
     """(3,) geometric centre [m]."""
     displacement_m: float
@@ -96,7 +98,8 @@ class TrialResult:
     timeseries: TrialSeries
     video: dict | None = None
     info: dict = field(default_factory=dict)
-    """{"renderer", "recipe_sha256", "urdf_sha256"}: what the trial ran on."""
+    """{"renderer", "recipe_sha256", "urdf_sha256"}: what the trial ran on; with engine mujoco
+    also "engine" and "mjcf_sha256" (the whole model's MJCF text), and no URDF."""
 
 
 def run_trial(
@@ -130,8 +133,8 @@ def run_trial(
     scene = build_scene(cfg, seeds.world, cache_dir, video=video)
     try:
         start = start_pose(cfg, seeds)
-        pose = lay_snake(cfg, scene.client, scene.snake, start.jittered, q0, start.pose_rng)
-        sensor = TorqueSensor.create(cfg.snake.sensor, scene.snake.n_joints, dt, start.repeat_rng)
+        pose = lay_snake(cfg, scene.engine, start.jittered, q0, start.pose_rng)
+        sensor = TorqueSensor.create(cfg.snake.sensor, scene.engine.n_joints, dt, start.repeat_rng)
         sent = settle_robot(cfg, scene, q0, dt)
         if observer is not None:
             observer.start(scene, controller)
@@ -144,18 +147,26 @@ def run_trial(
             "recipe_sha256": scene.world.info["recipe_sha256"],
             "urdf_sha256": scene.urdf_sha256,
         }
+        if scene.engine.name != "pybullet":  # the model is the engine's own, not the URDF
+            info.update(urdf_sha256=None, engine=scene.engine.name, mjcf_sha256=scene.urdf_sha256)
         return TrialResult(status, reason, metrics, pose_record, ts, video_summary, info)
     finally:
-        scene.client.disconnect()
+        scene.close()
 
 
 def settle_robot(cfg: ExperimentConfig, scene: Scene, q0: np.ndarray, dt: float) -> list[float]:
-    """Hold the straight shape for trial.settle_s so the robot comes to rest; the last set-points."""
-    sent = q0.tolist()
+    """Hold the straight shape for trial.settle_s so the robot comes to rest; the last set-points
+    (slew-limited, `harness.robot.snake.slew_limit`)."""
+    engine, snake = scene.engine, cfg.snake
+    target = np.asarray(q0, dtype=float)
+    sent = target.tolist()
     for _ in range(int(round(cfg.trial.settle_s / dt))):
-        sent = scene.snake.command(q0, sent, dt)
+        now, rates = np.empty_like(target), np.empty_like(target)
+        slew_limit(target, np.asarray(sent, dtype=float), snake.speed_limit_rad_s * dt, snake.joint_limit_rad, dt, now, rates)
+        sent = now.tolist()
+        engine.send(sent, rates.tolist())
         for _ in range(cfg.trial.substeps):
-            scene.client.stepSimulation()
+            engine.step()
     return sent
 
 
@@ -174,8 +185,8 @@ def _control_loop(
 ) -> tuple[str, str | None, TrialSeries]:
     """(status, reason, time series up to the last logged step). `plugin`: a plug-in controller
     (`harness.control.plugins`) stepped instead of the compiled law (`plugin_step`)."""
-    client, snake = scene.client, scene.snake
-    n = snake.n_joints
+    engine = scene.engine
+    n = engine.n_joints
     law = Law.of(params)
     steps = int(round(duration / dt))
     records = kernel.records(cfg.snake, dt, sensor, law.record, law.init().planes, np.array(sent, dtype=float), steps + 1)
@@ -191,11 +202,7 @@ def _control_loop(
     status, reason = "ok", None
     no_noise = np.zeros(n)
     sent_now, rates = records.command[0]["sent"], records.command[0]["rates"]  # views into the command record
-    # bound once: a BulletClient attribute lookup builds a partial, a dataclass field is a lookup
-    contact_points, step_simulation = client.getContactPoints, client.stepSimulation
-    read_joints, base_pose, base_velocity = client.getJointStates, client.getBasePositionAndOrientation, client.getBaseVelocity
-    robot, joints, ground = snake.body_id, snake.joint_indices, scene.world.ground_id
-    send, next_noise = snake.send, sensor.next_noise
+    read, send, step_physics, next_noise, engine_failure = engine.read, engine.send, engine.step, sensor.next_noise, engine.failure
     compiled_step = kernel.step if plugin is None else plugin_step(plugin, n)
     clock = time.perf_counter
     law_t = 0.0
@@ -205,26 +212,23 @@ def _control_loop(
     k = 0
     for k in range(steps + 1):
         t = k * dt
-        q, qd, _, tau_motor = zip(*read_joints(robot, joints))
-        pos, orn = base_pose(robot)
-        lin, ang = base_velocity(robot)
+        reading = read()
         noise = next_noise()
         cx, cy, cz, top_speed, farthest, lowest, q_max, qd_max, total = compiled_step(
-            k, t, law_t, np.array(pos + orn + lin + ang + q + qd + tau_motor), no_noise if noise is None else noise, *records
+            k, t, law_t, reading, no_noise if noise is None else noise, *records
         )
         law_t += dt
         if start_centroid is None:
             start_centroid = (cx, cy)
         if k % CONTACT_SAMPLE_EVERY == 0:
-            points = robot_points(contact_points(), robot)
-            n_ground, n_obstacle, pairs = read_contacts(points, robot, ground)
+            n_ground, n_obstacle, pairs = engine.contacts()
             ts.ground_contacts[k] = n_ground
             ts.obstacle_contacts[k] = n_obstacle
             for link, bits in pairs.items():
                 ts.self_contacts[k, link] = bits
-            ts.ground_force[k], ts.obstacle_force[k] = contact_forces(points, robot, ground) if k == 0 else forces
+            ts.ground_force[k], ts.obstacle_force[k] = engine.forces() if k == 0 else forces
         fast_steps = fast_steps + 1 if top_speed > speed_limit else 0
-        problem = stability_problem(q_max, qd_max, total, top_speed, farthest, lowest, cfg, fast_steps * dt)
+        problem = stability_problem(q_max, qd_max, total, top_speed, farthest, lowest, cfg, fast_steps * dt) or engine_failure()
         if problem is None and clock() - wall0 > limit:
             problem = f"time limit: wall clock beyond trial.wall_time_limit_s = {limit} s"
         if problem is not None:
@@ -235,7 +239,7 @@ def _control_loop(
             before = law_log[k]  # the law's state before this step
             observer.capture(
                 StepView(
-                    t, snake, np.array((cx, cy, cz)), displacement, _slot_modes(before[0], law.slots[0]),
+                    t, scene.snake, np.array((cx, cy, cz)), displacement, _slot_modes(before[0], law.slots[0]),
                     _slot_modes(before[1], law.slots[1]), scene.world.obstacle_ids, moving,
                 )
             )  # fmt: skip
@@ -245,10 +249,10 @@ def _control_loop(
             break
         send(sent_now.tolist(), rates.tolist())
         if (k + 1) % CONTACT_SAMPLE_EVERY == 0:
-            forces = stepped_forces(step_simulation, contact_points, len(substeps), robot, ground)
+            forces = stepped_forces(engine, len(substeps))
         else:
             for _ in substeps:
-                step_simulation()
+                step_physics()
     ts = _fill(ts, records.log, law_log, law.slots).truncated(k + 1)
     for series in (ts.lateral, ts.dorsal):
         series.mode[series.window_id < 0] = EMPTY_SLOT
@@ -273,16 +277,9 @@ def plugin_step(plugin, n: int) -> Callable:
     return step
 
 
-def robot_points(points: Sequence[tuple], robot: int) -> list[tuple]:
-    """The contact points of `getContactPoints()` that involve the robot."""
-    return [p for p in points if p[1] == robot or p[2] == robot]
-
-
-def stepped_forces(
-    step_simulation: Callable[[], None], contact_points: Callable[[], Sequence[tuple]], substeps: int, robot: int, ground: int,
-) -> tuple[tuple[float, float, float], tuple[float, float, float]]:  # fmt: skip
+def stepped_forces(engine: Engine, substeps: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """Step the physics `substeps` times; the contact forces of the ground and of the obstacles
-    on the robot averaged over those steps [N] (`metrics.contact_forces` after each step).
+    on the robot averaged over those steps [N] (`Engine.forces` after each step).
 
     Set-points change once per control step, so contact forces swing within it: a board pushing
     the robot at a steady 0.05 m/s gave 11.2, 10.4, 9.2 and 8.1 N over the four physics steps of
@@ -290,8 +287,8 @@ def stepped_forces(
     under-read that push by 17 %, the mean balances the friction to the last digit shown."""
     gx = gy = gz = ox = oy = oz = 0.0
     for _ in range(substeps):
-        step_simulation()
-        (a, b, c), (d, e, f) = contact_forces(robot_points(contact_points(), robot), robot, ground)
+        engine.step()
+        (a, b, c), (d, e, f) = engine.forces()
         gx, gy, gz, ox, oy, oz = gx + a, gy + b, gz + c, ox + d, oy + e, oz + f
     return (gx / substeps, gy / substeps, gz / substeps), (ox / substeps, oy / substeps, oz / substeps)
 

@@ -53,7 +53,7 @@ def test_a_robot_pushed_by_one_peg_is_propelled_by_the_obstacle(tmp_path):
             c.changeConstraint(hold, (float(ahead[0]), float(ahead[1]), z), maxForce=5000.0)
             snake.send([0.0] * snake.n_joints, [0.0] * snake.n_joints)
             # as the trial loop samples: the mean over the physics steps of one control step
-            forces = stepped_forces(c.stepSimulation, c.getContactPoints, cfg.trial.substeps, snake.body_id, scene.world.ground_id)
+            forces = stepped_forces(scene.engine, cfg.trial.substeps)
             ts.t[k] = (k + 1) * dt
             ts.centroid[k] = snake.centroid()
             if k % CONTACT_SAMPLE_EVERY == 0:

@@ -14,6 +14,7 @@ from harness.commands.cli import _parser, main
 
 ROOT = Path(__file__).resolve().parents[2]
 BAD = ROOT / "tests" / "fixtures" / "bad_configs"
+ROCKS = str(ROOT / "configs" / "rock_pile.yaml")
 FLAT = str(ROOT / "worlds" / "flat.yaml")
 PEGS = str(ROOT / "worlds" / "peg_array.yaml")
 
@@ -76,6 +77,10 @@ CASES = [
     ("plugin_not_loadable", lambda tmp: ["validate", FLAT, "--set", "controllers=[NC, 'nowhere_ctrl:Wiggle']"], "flat.yaml: controllers: controller nowhere_ctrl:Wiggle: cannot load it (ModuleNotFoundError"),
     ("run_plugin_not_loadable", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--set", "controllers=[NC, 'nowhere_ctrl:Wiggle']"], "controllers: controller nowhere_ctrl:Wiggle: cannot load it"),
     ("dry_run_pilot_no_trials", lambda tmp: ["run", FLAT, "--dry-run", "--pilot", str(tmp)], "--pilot {tmp}: no trials.csv"),
+    ("engine_unknown", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--set", "engine=ode"], "engine: must be one of 'pybullet' or 'mujoco' (got 'ode')"),
+    ("mujoco_loose_rocks", lambda tmp: ["validate", ROCKS, "--set", "engine=mujoco", "--set", "world.freeze=false"], "world.freeze: false (loose rocks) with engine mujoco: not supported"),
+    ("mujoco_pybullet_renderer", lambda tmp: ["run", FLAT, "--out", str(tmp / "never"), "--set", "engine=mujoco", "--set", "video.renderer=tiny"], "video.renderer: tiny is PyBullet's renderer"),
+    ("mujoco_velocity_gain", lambda tmp: ["validate", FLAT, "--set", "engine=mujoco", "--set", "snake.actuator.velocity_gain=0.5"], "snake.actuator.velocity_gain: 0.5 with engine mujoco"),
 ]
 
 

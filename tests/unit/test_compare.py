@@ -106,3 +106,20 @@ def test_api_loads_a_committed_sweep_with_its_swept_key(repo_root):
     assert set(s.trials["world.seed"]) == {7001, 7002} and len(s.trials) == 160
     paired = s.paired()
     assert set(paired["point_id"]) == set(s.trials["point_id"]) and isinstance(paired, pd.DataFrame)
+
+
+def test_by_a_key_a_folder_predates_reads_its_default(tmp_path):
+    """A folder written before `engine` existed ran PyBullet: --by engine reads the schema's
+    default for it and pairs it with a MuJoCo run of the same seeds."""
+    rng = np.random.default_rng(3)
+    old = _folder(tmp_path / "pybullet_run", _grid(0.0, rng))
+    new = _folder(tmp_path / "mujoco_run", _grid(0.05, rng))
+    config = yaml.safe_load((new / "config.resolved.yaml").read_text())
+    (new / "config.resolved.yaml").write_text(yaml.safe_dump({**config, "engine": "mujoco"}))
+    from harness.experiment.compare import order_by
+
+    runs = order_by(read_runs([old, new]), "engine")
+    assert [r.label for r in runs] == ["engine=mujoco", "engine=pybullet"]
+    assert runs[1].value("seed") == 2020 and runs[1].value("trial.poses") == 5  # defaults filled, values kept
+    paired = across_runs(runs[0], runs[1], "NC")
+    assert paired.paired and paired.diff_mean == pytest.approx(0.0, abs=0.03)

@@ -34,6 +34,7 @@ REEXPORTS = {("harness", "harness.api"): "the package re-exports the Python API,
 FUNCTION_LEVEL_ALLOWED = {
     "harness.commands.cli": "heavy modules (PyBullet, OpenCV, matplotlib) stay out of `harness validate`",
     "harness.worlds.kind": "world kinds are discovered by importing every module of harness.worlds.kinds",
+    "harness.sim.scene": "MuJoCo is an optional extra: its engine is imported only for a config with engine: mujoco",
 }
 
 

@@ -129,7 +129,7 @@ def test_every_result_affecting_leaf_changes_the_hash_and_no_other_does(world):
         ]
         assert len({reference, *hexagonal}) == 3
     # the walk saw every section
-    assert {p[0] for p in changed} == {"seed", "world", "snake", "controller", "trial"}
+    assert {p[0] for p in changed} == {"seed", "engine", "world", "snake", "controller", "trial"}
     assert {p[0] for p in unchanged} == {"name", "controllers", "reference_controller", "video", "trial", "analysis"}
     assert NOT_RESULT_AFFECTING_LEAVES - ({("trial", "piles")} if world == "flat" else set()) <= unchanged and ("video", "camera", "fov_deg") in unchanged
     assert len(changed) > 60
@@ -137,9 +137,17 @@ def test_every_result_affecting_leaf_changes_the_hash_and_no_other_does(world):
 
 def test_hash_exclusions_are_the_declared_ones():
     assert HASH_EXCLUDE == {
-        "name": True, "controllers": True, "variants": True, "reference_controller": True, "video": True,
+        "name": True, "engine": True, "controllers": True, "variants": True, "reference_controller": True, "video": True,
         "analysis": True, "trial": {"poses", "repeats", "piles", "wall_time_limit_s"},
     }  # fmt: skip
+
+
+def test_the_engine_enters_the_hash_only_when_it_is_not_pybullet():
+    default = ExperimentConfig.model_validate({"world": {"type": "rock_pile"}})
+    named = ExperimentConfig.model_validate({"world": {"type": "rock_pile"}, "engine": "pybullet"})
+    mujoco = ExperimentConfig.model_validate({"world": {"type": "rock_pile"}, "engine": "mujoco"})
+    assert config_hash(named, SPEC) == config_hash(default, SPEC)  # PyBullet trials keep their hashes
+    assert config_hash(mujoco, SPEC) != config_hash(default, SPEC)
 
 
 def test_pile_0_keeps_the_one_pile_hash_and_other_piles_differ():
