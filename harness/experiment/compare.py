@@ -105,7 +105,9 @@ def _with_defaults(config: dict) -> dict:
 
 
 def read_runs(paths: Sequence[Path]) -> list[Run]:
-    """The runs of these folders, in order; a sweep folder gives one run per point."""
+    """The runs of these folders, in order; a sweep folder gives one run per point. A run is
+    labelled by its folder's name, or by its parent folder and name when two runs share a name
+    (results/paper/rock_pile and results/engines/rock_pile: paper/rock_pile, engines/rock_pile)."""
     runs = []
     for path in map(Path, paths):
         if not path.is_dir():
@@ -118,6 +120,9 @@ def read_runs(paths: Sequence[Path]) -> list[Run]:
         else:
             runs.append(_read_run(path, path.name))
     labels = [r.label for r in runs]
+    if len(set(labels)) != len(labels):
+        runs = [Run(f"{r.path.parent.name}/{r.label}", r.path, r.rows, r.master_seed, r.config) if labels.count(r.label) > 1 else r for r in runs]
+        labels = [r.label for r in runs]
     if len(set(labels)) != len(labels):
         raise HarnessError(f"compare: two folders share a name ({', '.join(sorted({x for x in labels if labels.count(x) > 1}))}); pass distinct folders")
     return runs

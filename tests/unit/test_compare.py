@@ -123,3 +123,13 @@ def test_by_a_key_a_folder_predates_reads_its_default(tmp_path):
     assert runs[1].value("seed") == 2020 and runs[1].value("trial.poses") == 5  # defaults filled, values kept
     paired = across_runs(runs[0], runs[1], "NC")
     assert paired.paired and paired.diff_mean == pytest.approx(0.0, abs=0.03)
+
+
+def test_two_runs_of_one_name_are_labelled_by_their_parents(tmp_path):
+    rng = np.random.default_rng(4)
+    a = _folder(tmp_path / "paper" / "rock_pile", _grid(0.0, rng))
+    b = _folder(tmp_path / "engines" / "rock_pile", _grid(0.0, rng))
+    assert [r.label for r in read_runs([a, b])] == ["paper/rock_pile", "engines/rock_pile"]
+    c = _folder(tmp_path / "x" / "paper" / "rock_pile", _grid(0.0, rng))
+    with pytest.raises(HarnessError, match="two folders share a name"):
+        read_runs([a, c])
