@@ -108,6 +108,19 @@ def test_region_amplitudes_and_regions_of_windows_by_value():
     assert regions_of(ctl, [-1, 3, -1, -1, -1], t) == [-1, 0, -1, -1, -1]
 
 
+def test_a_window_centre_exactly_on_a_regions_edge_belongs_to_the_tailward_region():
+    """floor(v t / L + 1/2): with v t / L = n + 1/2 exactly, window c + n - g's centre is on the
+    edge between regions g and g + 1 and counts in g + 1 (the tailward one)."""
+    plane = dataclasses.replace(make(lateral={"absition_scope": "region"}).lateral, omega=1.0, eta=1.0, window_length=0.25)
+    ctl = one_plane(plane, DT)
+    t = 0.25 * 1.5 / plane.speed  # v t / L = 1.5, exactly
+    assert plane.speed * t / plane.window_length == 1.5
+    ids = np.full(plane.slots, -1)
+    ids[0] = plane.c + 1  # its left edge at (1.5 - 1) L: centre at L, the edge of regions 0 and 1
+    assert regions_of(ctl, ids, t)[0] == 1
+    assert regions_of(ctl, ids, t - 1e-9)[0] == 0
+
+
 def test_region_absitions_stay_zero_without_torque():
     params = make("DS", lateral={"absition_scope": "region"}, dorsal={"absition_scope": "region"})
     ctl = Law.of(params)
