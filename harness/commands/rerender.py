@@ -17,7 +17,7 @@ from harness.core.errors import HarnessError
 from harness.experiment.prepare import prepare_world
 from harness.experiment.render import FollowCamera, FrameSource, frame_source, smooth_targets
 from harness.experiment.video import RECORDS_FILE, RENDER_STEM, REQUIRED_RECORDS, _FrameSink, load_frame_records, video_path
-from harness.robot.snake import Snake
+from harness.sim.engine import Engine
 from harness.sim.scene import build_scene
 from harness.worlds import default_cache_dir
 from harness.worlds.build import GROUND_VISUAL_MARGIN_M
@@ -103,10 +103,10 @@ def render_trial(
     try:
         source = frame_source(scene, video_cfg, cfg.world.extent_m + GROUND_VISUAL_MARGIN_M)
         return _render_records(
-            scene.client, rec, video_cfg, source, controller, scene.snake, scene.world.obstacle_ids, out_path, trial_dir
+            scene.client, rec, video_cfg, source, controller, scene.engine, scene.world.obstacle_ids, out_path, trial_dir
         )
     finally:
-        scene.client.disconnect()
+        scene.close()
 
 
 def _render_records(
@@ -115,7 +115,7 @@ def _render_records(
     video_cfg: VideoConfig,
     source: FrameSource,
     controller: str,
-    snake: Snake,
+    engine: Engine,
     obstacle_ids: Sequence[int],
     out_path: Path,
     base: Path,
@@ -138,10 +138,7 @@ def _render_records(
         if sink.error is not None:
             break
         try:
-            client.resetBasePositionAndOrientation(
-                snake.body_id, rec["base_position"][k].tolist(), rec["base_orientation"][k].tolist()
-            )
-            snake.reset_joints(rec["joint_angles"][k])
+            engine.set_pose(rec["base_position"][k].tolist(), rec["base_orientation"][k].tolist(), rec["joint_angles"][k])
             if obstacle_poses is not None and not np.isnan(obstacle_poses[k]).any():
                 for body, pose in zip(obstacle_ids, obstacle_poses[k]):
                     client.resetBasePositionAndOrientation(body, pose[:3].tolist(), pose[3:].tolist())

@@ -15,6 +15,8 @@ What the trial loop, the settling, the start pose and the contact log ask of an 
 - `forces()`: the contact forces of the ground and of the obstacles on the robot after the last
   physics step, world frame [N] (`metrics.contact_forces`).
 - `link_poses()`: the link frames (N + 1, 3) [m] and (N + 1, 4) (x, y, z, w), base first (video).
+- `set_pose(position, orientation, q)`: the robot put at a recorded pose, the base's centre [m]
+  and orientation (x, y, z, w) as `read` gives them, joint angles [rad] (re-rendering).
 - `place(x, y, heading, q0)`, `raise_base(dz)`, `penetrates()`: laying the robot at its start
   (`harness.sim.scene.lay_snake`).
 - `failure()`: the engine's own verdict that the simulation broke (None when it did not).
@@ -50,6 +52,8 @@ class Engine(Protocol):
     def forces(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]: ...
 
     def link_poses(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def set_pose(self, position, orientation, q) -> None: ...
 
     def place(self, x: float, y: float, heading: float, q0: np.ndarray) -> float: ...
 
@@ -96,6 +100,10 @@ class BulletEngine:
 
     def link_poses(self) -> tuple[np.ndarray, np.ndarray]:
         return self.snake.link_poses()
+
+    def set_pose(self, position, orientation, q) -> None:
+        self.client.resetBasePositionAndOrientation(self._robot, list(position), list(orientation))
+        self.snake.reset_joints(q)
 
     def place(self, x: float, y: float, heading: float, q0: np.ndarray) -> float:
         """Lay the snake with its centre at (x, y), straight along `heading`, in shape q0, on the

@@ -172,6 +172,12 @@ class MujocoEngine:
         quat = d.xquat[self._links]
         return d.xpos[self._links].copy(), quat[:, [1, 2, 3, 0]].copy()
 
+    def set_pose(self, position, orientation, q) -> None:
+        d = self.data
+        x, y, z, w = (float(v) for v in orientation)
+        d.qpos[0:3], d.qpos[3:7], d.qpos[self._q] = position, (w, x, y, z), q
+        d.qvel[:] = 0.0
+
     def link_centres_world(self) -> np.ndarray:
         positions, _ = self.link_poses()
         x_axis = self.data.xmat[self._links].reshape(-1, 3, 3)[:, :, 0]

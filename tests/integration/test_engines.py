@@ -265,3 +265,6 @@ def test_a_mujoco_run_writes_its_tables_and_an_opengl_video(tmp_path):
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["engine"] == "mujoco" and manifest["versions"]["mujoco"] == mujoco.__version__
     assert "PDC" in (out / "summary.md").read_text()
+    # the recorded poses re-render through the same OpenGL renderer
+    assert main(["render", str(out / "trials" / "NC_p00_r00"), "--out", str(tmp_path / "again.webm"), "--cache-dir", str(tmp_path / "cache")]) == 0
+    assert (tmp_path / "again.webm").stat().st_size > 1000
