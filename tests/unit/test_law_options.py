@@ -218,6 +218,19 @@ def two_window_push(plane, first, last, until):
     return force_of
 
 
+def test_the_curvature_sense_at_a_zero_rate_or_a_zero_amplitude():
+    """A A' = 0 is neither growth nor shrinkage of |A|: PDC keeps a zero rate (and any rate at
+    A = 0), NDC blocks them (none at A = 0); an NDC amplitude leaving A = 0 is not a crossing."""
+    p = Law.of(make("NDC", lateral={"directional_sense": "curvature"})).record[0]
+    assert law.directional_filter(p, MODE_PDC, 0.3, 0.0) == 0.0 and law.directional_filter(p, MODE_PDC, 0.0, 0.7) == 0.7
+    assert law.directional_filter(p, MODE_NDC, 0.3, 0.0) == 0.0 and law.directional_filter(p, MODE_NDC, 0.0, -0.7) == 0.0
+    assert law.directional_filter(p, MODE_NDC, 0.3, -0.7) == -0.7  # |A| shrinks: kept
+    a, v = law.integrate(p, MODE_NDC, 0.0, 0.6, DT)  # from A = 0: no sign change, no stop
+    assert (a, v) == (DT * 0.6, 0.6)
+    a, v = law.integrate(p, MODE_NDC, 0.01, -1.2, DT)  # through zero (0.01 - 0.02): stopped at 0
+    assert (a, v) == (0.0, 0.0)
+
+
 def test_dorsal_pdc_by_curvature_bends_either_way_and_holds():
     """Dorsal plane (A0 = 0), PDC: push the head window down (-2 N m) and the tail window up
     (+2 N m) for 4 s, then release for 4 s. By amplitude the head window cannot leave 0; by
