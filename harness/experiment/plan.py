@@ -9,6 +9,7 @@ results (even in the last bits), so that resume never mixes trials of old and ne
 
 from __future__ import annotations
 
+import importlib.metadata
 import importlib.util
 import re
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ from harness.core.atomic import read_json
 from harness.core import plugins
 from harness.core.errors import HarnessError
 from harness.core.names import CONTROLLERS
+from harness.sim.mujoco_versions import unsupported_mujoco
 
 RECORD_VERSION = 4
 """The version of the trial records this code writes; records of another version are not
@@ -104,8 +106,12 @@ def trial_id(controller: str, pose: int, repeat: int, pile: int = 0) -> str:
 def check_plugins(cfg: ExperimentConfig, where: str = "") -> None:
     """Load every plug-in controller of the config, and find the engine's package (one-line
     HarnessError naming it when one cannot be loaded), before anything is built or written."""
-    if cfg.engine == "mujoco" and importlib.util.find_spec("mujoco") is None:
-        raise HarnessError(f"{where}engine: mujoco needs the MuJoCo package, which is not installed: pip install -e '.[mujoco]'")
+    if cfg.engine == "mujoco":
+        if importlib.util.find_spec("mujoco") is None:
+            raise HarnessError(f"{where}engine: mujoco needs the MuJoCo package, which is not installed: pip install -e '.[mujoco]'")
+        reason = unsupported_mujoco(importlib.metadata.version("mujoco"))
+        if reason:
+            raise HarnessError(f"{where}{reason}")
     for name in cfg.plugins:
         try:
             plugins.version_of(name)

@@ -26,12 +26,15 @@ from harness.robot.urdf import link_centres
 from harness.sim.engine import PENETRATION_TOLERANCE_M
 from harness.sim.metrics import CONTACT_DISTANCE_M
 from harness.sim.mjcf import Names, model_xml
+from harness.sim.mujoco_versions import unsupported_mujoco
 from harness.worlds.recipe import WorldRecipe
 
 try:
     import mujoco
 except ImportError as exc:  # pragma: no cover (the test extra installs it)
     raise HarnessError("engine: mujoco needs the MuJoCo package: pip install -e '.[mujoco]'") from exc
+if unsupported_mujoco(mujoco.__version__):
+    raise HarnessError(unsupported_mujoco(mujoco.__version__))
 
 log = logging.getLogger(__name__)
 mujoco.set_mju_user_warning(lambda message: log.warning("mujoco: %s", message.strip()))

@@ -1,7 +1,10 @@
 """Finding plug-in controllers by name (harness/core/plugins.py) and what the config and the plan
-make of them, simulator-free."""
+make of them, and the plan's check of the engine's package (the MuJoCo versions the model runs
+on), simulator-free."""
 
 from __future__ import annotations
+
+import importlib.metadata
 
 import pytest
 
@@ -10,6 +13,7 @@ from harness.control.plugins import PaperController, Robot, Sensed, controller_c
 from harness.core import plugins
 from harness.core.errors import HarnessError
 from harness.experiment.plan import TrialSpec, check_plugins, config_hash, trial_id
+from harness.sim import mujoco_versions
 
 GOOD = '''
 import numpy as np
@@ -144,3 +148,29 @@ def test_an_entry_point_names_a_plugin(lab, monkeypatch):
     cfg = ExperimentConfig.model_validate({"controllers": ["NC", "still"]})
     assert config_hash(cfg, TrialSpec("still_p00_r00", "still", 0, 0, False)) != config_hash(cfg, TrialSpec("NC_p00_r00", "NC", 0, 0, False))
     assert "mylab_ctrl" in sys.modules
+
+
+@pytest.mark.parametrize("version", ["3.3.7", "3.4.0"])
+def test_the_mujoco_versions_the_model_was_measured_on_are_accepted(version):
+    assert mujoco_versions.unsupported_mujoco(version) is None
+
+
+@pytest.mark.parametrize(
+    "version, why",
+    [
+        ("3.5.0", "MuJoCo 3.5 removed"),
+        ("4.2.0", "MuJoCo 3.5 removed"),
+        ("3.3.6", "older than the version"),
+        ("x.y", "not a version this model knows"),
+    ],
+)
+def test_other_mujoco_versions_are_refused_with_the_reason(version, why):
+    assert why in mujoco_versions.unsupported_mujoco(version)
+
+
+def test_a_mujoco_config_on_an_unsupported_mujoco_fails_its_plan_in_one_line(monkeypatch):
+    cfg = ExperimentConfig.model_validate({"engine": "mujoco"})
+    check_plugins(cfg)  # the installed version (the test extra's) runs
+    monkeypatch.setattr(importlib.metadata, "version", lambda name: "4.2.0")
+    with pytest.raises(HarnessError, match=r"^cfg.yaml: engine: mujoco 4.2.0 is not supported \(its servo needs"):
+        check_plugins(cfg, "cfg.yaml: ")

@@ -1,0 +1,139 @@
+"""The MuJoCo model on other MuJoCo versions: does the default pile's trial still run, and how
+fast would the engine step it (docs/MODEL.md, "MuJoCo versions"; RESULTS.md, figure 7).
+
+    python benchmarks/mujoco_versions.py --python /tmp/mj4/bin/python --python /tmp/mj3.17/bin/python
+
+Each `--python` is an interpreter with some MuJoCo and numpy installed (nothing of the harness):
+`python3 -m venv /tmp/mj4 && /tmp/mj4/bin/pip install mujoco==4.2.0`. This interpreter (the
+harness's, on a supported MuJoCo) runs the default pile's trial (NC, pose 0, repeat 0, 30 s, no
+video), then lays and settles the same robot in a fresh scene, and writes the trial's MJCF (its
+sha256 checked against the trial's), the settled state and the trial's set-points as the
+engine's controls. Every interpreter, this one first, then replays the controls from the settled
+state three times and reports:
+
+- the largest joint speed after the first physics step, and whether the final joint angles
+  equal the trial's to the bit;
+- when MuJoCo first found the simulation unstable (NaN, infinite or huge accelerations), if it did;
+- the physics step's cost (min and median of 3), with the model's force-clamped actuators and
+  with them unclamped (`forcelimited="false"`: not the model, only a way to time an engine on
+  which the model is unstable, on the same pile and controls), with the mean number of contacts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from harness.config.load import load_experiment  # noqa: E402
+from harness.sim import mjcf  # noqa: E402
+from harness.sim.calibration import friction_offsets  # noqa: E402
+from harness.sim.scene import GROUND_VISUAL_MARGIN_M, build_scene, lay_snake, start_pose  # noqa: E402
+from harness.sim.trial import settle_robot  # noqa: E402
+from replay import Setup, harness_trial  # noqa: E402
+
+REPLAY = r'''
+import json, sys, time
+import numpy as np, mujoco
+folder = sys.argv[1]
+s = np.load(folder + "/state.npz")
+xml = open(folder + "/model.xml").read()
+out = {"version": mujoco.__version__}
+for variant, text in (("clamped", xml), ("unclamped", xml.replace('forcelimited="true"', 'forcelimited="false"'))):
+    m = mujoco.MjModel.from_xml_string(text)
+    times = []
+    for rep in range(3):
+        d = mujoco.MjData(m)
+        d.qpos[:] = s["qpos"]; d.qvel[:] = s["qvel"]
+        mujoco.mj_forward(m, d)
+        contacts, first, unstable = 0, None, None
+        begin = time.perf_counter()
+        for row in s["ctrl"]:
+            d.ctrl[:] = row
+            for _ in range(int(s["substeps"])):
+                before = d.time
+                mujoco.mj_step(m, d)
+                contacts += d.ncon
+                if first is None:
+                    first = float(np.abs(d.qvel[6:]).max())
+                if unstable is None and d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+                    unstable = float(before + m.opt.timestep)  # MuJoCo has reset the time to 0
+        times.append((time.perf_counter() - begin) / (len(s["ctrl"]) * int(s["substeps"])))
+    n = s["q_final"].shape[0]
+    out[variant] = {
+        "first_step_joint_speed": first,
+        "identical": bool(np.array_equal(d.qpos[7:7 + n], s["q_final"])),
+        "unstable_at_s": unstable,
+        "step_us_min": min(times) * 1e6,
+        "step_us_median": sorted(times)[1] * 1e6,
+        "contacts": contacts / (len(s["ctrl"]) * int(s["substeps"])),
+    }
+print(json.dumps(out))
+'''
+
+
+def dump(folder: Path, cache_dir: Path, duration_s: float) -> None:
+    """The trial's model, settled state, controls and final joint angles, into `folder`."""
+    cfg = load_experiment(ROOT / "configs" / "rock_pile.yaml", ["engine=mujoco", "video.enabled=false"])
+    offsets = friction_offsets(cfg, cache_dir)
+    setup = Setup(cfg, "NC", 0, 0, (float(offsets["lateral"]), float(offsets["dorsal"])), cache_dir)
+    _, result = harness_trial(setup, duration_s)
+    scene = build_scene(cfg, setup.seeds.world, cache_dir)
+    try:
+        e = scene.engine
+        n = e.n_joints
+        xml, _ = mjcf.model_xml(cfg, scene.world.recipe, cfg.world.extent_m + GROUND_VISUAL_MARGIN_M)
+        if hashlib.sha256(xml.encode()).hexdigest() != e.xml_sha256:
+            raise SystemExit("mujoco_versions: the regenerated MJCF is not the trial's")
+        start = start_pose(cfg, setup.seeds)
+        lay_snake(cfg, e, start.jittered, np.zeros(n), start.pose_rng)
+        settle_robot(cfg, scene, np.zeros(n), setup.dt)
+        setpoints = result.timeseries.setpoint
+        ctrl = setpoints[1:] + (setpoints[1:] - setpoints[:-1]) / setup.dt * e._ctrl_shift
+        (folder / "model.xml").write_text(xml)
+        np.savez(folder / "state.npz", qpos=e.data.qpos, qvel=e.data.qvel, ctrl=ctrl, substeps=cfg.trial.substeps, q_final=result.timeseries.q[-1])
+    finally:
+        scene.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--python", action="append", default=[], help="an interpreter with another MuJoCo (repeatable)")
+    parser.add_argument("--duration", type=float, default=30.0)
+    parser.add_argument("--cache-dir", type=Path, default=Path(os.environ.get("HARNESS_CACHE_DIR", Path.home() / ".cache" / "harness")))
+    args = parser.parse_args(argv)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        dump(Path(tmp), args.cache_dir, args.duration)
+        for python in [sys.executable, *args.python]:
+            done = subprocess.run([python, "-c", REPLAY, tmp], capture_output=True, text=True)
+            if done.returncode != 0:
+                raise SystemExit(f"mujoco_versions: {python} failed: {done.stderr.strip().splitlines()[-1:]}")
+            rows.append(json.loads(done.stdout.strip().splitlines()[-1]))
+    print(f"Default pile, NC, pose 0, {args.duration:g} s replayed from the settled state; load {os.getloadavg()[0]:.2f} at the end.\n")
+    print("| mujoco | first step, largest joint speed [rad/s] | the trial to the bit | unstable at [s] | step [us], clamped (min / median) | step [us], unclamped (min / median) | contacts a step (unclamped) |")
+    print("| --- | ---: | --- | ---: | ---: | ---: | ---: |")
+    for r in rows:
+        c, u = r["clamped"], r["unclamped"]
+        unstable = "-" if c["unstable_at_s"] is None else f"{c['unstable_at_s']:.2f}"
+        clamped = "-" if c["unstable_at_s"] is not None else f"{c['step_us_min']:.0f} / {c['step_us_median']:.0f}"
+        print(
+            f"| {r['version']} | {c['first_step_joint_speed']:.1f} | {'yes' if c['identical'] else 'no'} | {unstable} | {clamped} | "
+            f"{u['step_us_min']:.0f} / {u['step_us_median']:.0f} | {u['contacts']:.2f} |"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
