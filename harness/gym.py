@@ -35,7 +35,9 @@ unless `options={"world_seed": W}`: then that world is built (minutes for a pile
 
 `LawPolicy(env, "NC")` (or NDC, PDC, DS) is the paper's controller as a policy: the compiled law
 on the observation's readings; stepping the env with it gives the harness trial's centroid path
-(a test checks 2 s against a trial to 1e-6 m). `WindowAmplitudes(env, "NC")` is a wrapper whose
+(a test checks 2 s against a trial: the same centroid path and log, to the bit). `env.log` is
+the episode's log so far, a row per step as a trial logs it (`sim.kernel.LOG_FIELDS`), read by
+the trial's own sensing (`sim.kernel.sense`). `WindowAmplitudes(env, "NC")` is a wrapper whose
 action is an amplitude per window slot and plane: the law keeps its windows, waves and timing,
 and before each of its steps its amplitudes are set to the action and their rates to zero (so its
 admittance acts only within that one step), so a policy can learn when to raise or lower a
@@ -60,8 +62,7 @@ from harness.core.errors import HarnessError
 from harness.core.names import CONTROLLERS as CONTROLLER_NAMES
 from harness.core.paths import default_cache_dir
 from harness.core.seeds import trial_seeds, world_seed
-from harness.robot.kinematics import points, reduce
-from harness.robot.sensing import TorqueSensor, filter_reading
+from harness.robot.sensing import TorqueSensor
 from harness.robot.snake import slew_limit
 from harness.sim import kernel
 from harness.sim.calibration import friction_offsets
@@ -109,6 +110,7 @@ class SnakeEnv(gymnasium.Env):
             )
         self.observation_space = spaces.Dict(observation)
         self._scene = None
+        self._records: kernel.Records | None = None
         self._episode = 0
         self._master = self.cfg.seed
 
@@ -136,12 +138,10 @@ class SnakeEnv(gymnasium.Env):
         start = start_pose(cfg, seeds)
         placed = lay_snake(cfg, scene.engine, start.jittered, q0, start.pose_rng)
         self._sensor = TorqueSensor.create(cfg.snake.sensor, self.n_joints, self.dt, start.repeat_rng)
-        self._sent = np.array(settle_robot(cfg, scene, q0, self.dt), dtype=float)
-        self._rates = np.zeros(self.n_joints)
+        sent = np.array(settle_robot(cfg, scene, q0, self.dt), dtype=float)
+        self._records = kernel.sensing_records(cfg.snake, self.dt, self._sensor, sent, self.steps + 1)
         self._k = 0
         self._fast_steps = 0
-        self._estimate = self._sensor.estimate.copy()
-        self._primed = self._sensor.primed
         reading = self._read()
         self._start = (self._centroid[0], self._centroid[1])
         self._distance = 0.0
@@ -159,10 +159,10 @@ class SnakeEnv(gymnasium.Env):
         target = np.asarray(action, dtype=float)
         if target.shape != (self.n_joints,):
             raise HarnessError(f"action: expected {self.n_joints} set-points, got shape {target.shape}")
-        previous = self._sent.copy()
-        slew_limit(target, previous, self.robot["slew_step"], self.robot["joint_limit"], self.dt, self._sent, self._rates)
+        command = self._records.command[0]  # the set-points sent and their rates, as the trial loop's
+        slew_limit(target, command["sent"].copy(), self.robot["slew_step"], self.robot["joint_limit"], self.dt, command["sent"], command["rates"])
         engine = self._scene.engine
-        engine.send(self._sent.tolist(), self._rates.tolist())
+        engine.send(command["sent"].tolist(), command["rates"].tolist())
         for _ in range(self.cfg.trial.substeps):
             engine.step()
         self._k += 1
@@ -187,31 +187,31 @@ class SnakeEnv(gymnasium.Env):
 
     # ----------------------------------------------------------------------- internals ---
     def _read(self) -> np.ndarray:
-        """Read the engine as a trial's step does: the links' motion (centroid, stability numbers)
-        and the sensor's reading (tau_ext) of this step."""
+        """Read the engine as a trial's step does (`kernel.sense`: the links' motion, the sensor's
+        reading tau_ext, row k of the episode's log `log`)."""
         reading = self._scene.engine.read()
-        n = self.n_joints
-        m = n + 1
-        centres, coms, speeds = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
-        r = self.robot
-        points(reading, r["joint_x"], r["lateral"], r["centre_x"], r["com_x"], centres, coms, speeds)
-        cx, cy, cz, top, farthest, lowest, total = reduce(centres, speeds)
-        q_arr, qd_arr = reading[kernel.BASE : kernel.BASE + n], reading[kernel.BASE + n : kernel.BASE + 2 * n]
-        for a, b in zip(q_arr.tolist(), qd_arr.tolist()):  # the kernel's sum, in its order (only its finiteness matters)
-            total += a + b
-        total += cx + cy + cz
+        noise = self._sensor.next_noise()
+        r = self._records
+        cx, cy, cz, top, farthest, lowest, q_max, qd_max, total = kernel.sense(
+            self._k, self._k * self.dt, reading, np.zeros(self.n_joints) if noise is None else noise,
+            r.robot, r.sensor, r.law_state, r.command, r.log, r.law_log,
+        )  # fmt: skip
         self._centroid = np.array((cx, cy, cz))
         self._top_speed = top
-        self._check = (float(np.max(np.abs(q_arr))), float(np.max(np.abs(qd_arr))), total, top, farthest, lowest)
-        noise = self._sensor.next_noise()
-        filter_reading(self._sensor.bias, reading[kernel.BASE + 2 * n :], self._sensor.bias if noise is None else noise,
-                       noise is not None, self._estimate, self._sensor.alpha, self._primed, self._estimate)  # fmt: skip
-        self._primed = True
+        self._check = (q_max, qd_max, total, top, farthest, lowest)
         return reading
+
+    @property
+    def log(self) -> np.ndarray:
+        """The episode's log so far, a row per control step (`kernel.LOG_FIELDS`: t, the centroid,
+        the top link speed, q, tau_ext, tau_motor, the set-points sent), as a trial logs it."""
+        if self._records is None:
+            raise HarnessError("log before reset")
+        return self._records.log[: self._k + 1]
 
     def _observation(self, reading: np.ndarray) -> dict:
         n = self.n_joints
-        obs = {"q": reading[kernel.BASE : kernel.BASE + n].copy(), "tau": self._estimate.copy()}
+        obs = {"q": reading[kernel.BASE : kernel.BASE + n].copy(), "tau": self._records.sensor[0]["estimate"].copy()}
         if self._shadow is not None:
             self._shadow(obs)
             obs.update(self._shadow.window_state())

@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from harness.config.schema import SnakeConfig
-from harness.control.law import advance, copy_state, new_state
+from harness.control.law import STATE_FIELDS, advance, copy_state, new_state, state_dtype
 from harness.robot.kinematics import Chain, points, reduce
 from harness.robot.sensing import TorqueSensor, filter_reading
 from harness.robot.snake import slew_limit
@@ -91,14 +91,29 @@ class Records(NamedTuple):
 
     robot: np.ndarray  # (1,) `robot_record`
     sensor: np.ndarray  # (1,) `sensor_record`
-    law_params: np.ndarray  # (2,) the law's parameter records
+    law_params: np.ndarray | None  # (2,) the law's parameter records (None for `sense` alone)
     law_state: np.ndarray  # (2,) the law's state records, stepped in place
     command: np.ndarray  # (1,) `command_record`
     log: np.ndarray  # (rows,) `log_array`
     law_log: np.ndarray  # (rows, 2) the law's state records before each step
 
 
-def records(snake: SnakeConfig, dt: float, sensor: TorqueSensor, law_params: np.ndarray, law_state: np.ndarray, sent: np.ndarray, rows: int) -> Records:
+def empty_law(state: np.ndarray) -> np.ndarray:
+    """`state` (law state records) with every window slot and region empty, in place and
+    returned: the law state of a loop whose set-points come from elsewhere (a plug-in
+    controller, the Gymnasium environment's actions), which `sense` still logs."""
+    for name in STATE_FIELDS:
+        state[name] = 0.0 if state.dtype[name].kind == "f" else -1
+    return state
+
+
+def sensing_records(snake: SnakeConfig, dt: float, sensor: TorqueSensor, sent: np.ndarray, rows: int) -> Records:
+    """`records` for `sense` alone, with no law: one empty window slot and region per plane (no
+    law parameters: `sense` does not read them)."""
+    return records(snake, dt, sensor, None, empty_law(new_state(state_dtype(1, 1))), sent, rows)
+
+
+def records(snake: SnakeConfig, dt: float, sensor: TorqueSensor, law_params: np.ndarray | None, law_state: np.ndarray, sent: np.ndarray, rows: int) -> Records:
     """A trial loop's records: the robot's, the sensor's, the law's (its state copied), the command
     from the set-points last sent, and empty logs of `rows` rows."""
     state = law_state.copy()

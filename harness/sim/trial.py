@@ -34,7 +34,7 @@ import numpy as np
 
 from harness.config.schema import ExperimentConfig
 from harness.control.build import controller_params
-from harness.control.law import STATE_FIELDS, Law
+from harness.control.law import Law
 from harness.control.params import ControllerParams
 from harness.control.plugins import Sensed, build_plugin, robot_of
 from harness.core.names import CONTROLLERS, EMPTY_SLOT
@@ -191,8 +191,7 @@ def _control_loop(
     steps = int(round(duration / dt))
     records = kernel.records(cfg.snake, dt, sensor, law.record, law.init().planes, np.array(sent, dtype=float), steps + 1)
     if plugin is not None:  # no law state: every window slot empty
-        for name in STATE_FIELDS:
-            records.law_state[name] = 0.0 if records.law_state.dtype[name].kind == "f" else -1
+        kernel.empty_law(records.law_state)
     law_log = records.law_log
     ts = TrialSeries.allocate(steps + 1, n, params.lateral.slots, params.dorsal.slots)
     moving = kind_of(cfg.world).moving_obstacles(cfg.world)

@@ -1,5 +1,5 @@
 """The Gymnasium environment: Gymnasium's own checker passes, and the env stepped with the NC
-law as a policy follows a harness NC trial's centroid path."""
+law as a policy follows a harness NC trial to the bit, and logs what the trial logs."""
 
 from __future__ import annotations
 
@@ -59,8 +59,12 @@ def test_the_nc_law_as_a_policy_follows_the_harness_trial(world, cache_dir):
     env.close()
     path = np.array(path)
     assert trial.status == "ok" and not terminated and len(path) == len(trial.timeseries.centroid)
-    assert np.max(np.abs(path - trial.timeseries.centroid)) <= 1e-6
+    np.testing.assert_array_equal(path, trial.timeseries.centroid)
     assert total == pytest.approx(trial.metrics["displacement_bl"], abs=1e-9)
+    log, ts = env.log, trial.timeseries  # the episode's log is the trial's, to the bit
+    assert len(log) == len(ts.t)
+    for field, series in (("t", ts.t), ("centroid", ts.centroid), ("q", ts.q), ("tau_ext", ts.tau_ext), ("setpoint", ts.setpoint)):
+        np.testing.assert_array_equal(log[field], series, err_msg=field)
 
 
 def test_window_amplitudes_drive_the_wave(cache_dir):
