@@ -39,8 +39,8 @@ import mujoco  # noqa: E402
 from harness.config.load import load_experiment  # noqa: E402
 from harness.sim import mjcf  # noqa: E402
 from harness.sim.calibration import friction_offsets  # noqa: E402
-from harness.sim.mujoco_engine import MujocoEngine, compile_model  # noqa: E402
 from harness.sim.scene import build_scene, lay_snake, start_pose  # noqa: E402
+from harness.sim.servo import step_response  # noqa: E402
 from harness.sim.trial import settle_robot  # noqa: E402
 from replay import Clocks, Setup, harness_trial  # noqa: E402
 
@@ -48,42 +48,12 @@ GRID = (0.1, 0.2, 0.5, 1.0, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 8.0, 12.0)
 OUT = ROOT / "benchmarks" / "engines_results.md"
 
 
-def step_response(engine: str, joint: int, kv: float | None = None, steps: int = 120) -> np.ndarray:
-    cfg = load_experiment(ROOT / "configs" / "flat.yaml", [f"engine={engine}"])
-    scene = build_scene(cfg, 0, None)
-    n = scene.engine.n_joints
-    try:
-        if engine == "pybullet":
-            scene.client.setGravity(0.0, 0.0, 0.0)
-            e = scene.engine
-        else:
-            saved = mjcf.SERVO_DAMPING
-            mjcf.SERVO_DAMPING = kv
-            try:
-                xml, names = mjcf.model_xml(cfg, scene.world.recipe, cfg.world.extent_m + 2.0)
-            finally:
-                mjcf.SERVO_DAMPING = saved
-            e = MujocoEngine(cfg, compile_model(xml), names, "")
-            e.model.opt.gravity[:] = 0.0
-        e.place(0.0, 0.0, 0.0, np.zeros(n))
-        e.raise_base(0.5)
-        target = [0.0] * n
-        target[joint] = 0.3
-        out = []
-        for _ in range(steps):
-            e.send(target, [0.0] * n)
-            e.step()
-            out.append(e.read()[13 + joint])
-        return np.array(out)
-    finally:
-        scene.close()
-
-
 def servo_table() -> tuple[list[str], float]:
-    ref = {j: step_response("pybullet", j) for j in (8, 7)}
+    configs = {engine: load_experiment(ROOT / "configs" / "flat.yaml", [f"engine={engine}"]) for engine in ("pybullet", "mujoco")}
+    ref = {j: step_response(configs["pybullet"], j)[:, 0] for j in (8, 7)}
     rows, best = [], (np.inf, None)
     for kv in GRID:
-        rms = [float(np.sqrt(np.mean((step_response("mujoco", j, kv) - ref[j]) ** 2))) for j in (8, 7)]
+        rms = [float(np.sqrt(np.mean((step_response(configs["mujoco"], j, servo_damping=kv)[:, 0] - ref[j]) ** 2))) for j in (8, 7)]
         rows.append(f"| {kv:g} | {rms[0]:.4f} | {rms[1]:.4f} | {np.mean(rms):.4f} |")
         best = min(best, (float(np.mean(rms)), kv))
     return rows, best[1]
@@ -92,7 +62,7 @@ def servo_table() -> tuple[list[str], float]:
 def raw_replay(setup: Setup, setpoints: np.ndarray) -> tuple[Clocks, np.ndarray]:
     """The MuJoCo physics of the harness trial without the harness: the same scene, laid and
     settled as `run_trial` does it, then row k + 1 of `setpoints` sent at control step k with
-    its rate, as `MujocoEngine.send` sends them."""
+    its rate, as `harness.sim.mujoco_engine.MujocoEngine.send` sends them."""
     cfg = setup.cfg
     scene = build_scene(cfg, setup.seeds.world, setup.cache_dir)
     try:

@@ -14,9 +14,13 @@ state three times and reports:
 - the largest joint speed after the first physics step, and whether the final joint angles
   equal the trial's to the bit;
 - when MuJoCo first found the simulation unstable (NaN, infinite or huge accelerations), if it did;
-- the physics step's cost (min and median of 3), with the model's force-clamped actuators and
-  with them unclamped (`forcelimited="false"`: not the model, only a way to time an engine on
-  which the model is unstable, on the same pile and controls), with the mean number of contacts.
+- the physics step's cost (min and median of 3), the largest joint speed and the mean number of
+  contacts, for three models: `clamped`, the model; `unclamped`, its actuators not force-limited
+  (`forcelimited="false"`: not a model, only a way to time an engine on which the model is
+  unstable, on the same pile and controls); `back_emf`, the model with the motor's back-EMF
+  added as joint damping, torque limit over speed limit (7 / 2.2 = 3.2 N m s/rad), which
+  MuJoCo integrates implicitly at any force: a candidate for a model that runs on MuJoCo 3.5
+  and later (docs/MODEL.md, "MuJoCo versions"), replayed open loop on the model's controls.
 """
 
 from __future__ import annotations
@@ -50,14 +54,19 @@ folder = sys.argv[1]
 s = np.load(folder + "/state.npz")
 xml = open(folder + "/model.xml").read()
 out = {"version": mujoco.__version__}
-for variant, text in (("clamped", xml), ("unclamped", xml.replace('forcelimited="true"', 'forcelimited="false"'))):
+for variant, text, extra in (
+    ("clamped", xml, 0.0),
+    ("unclamped", xml.replace('forcelimited="true"', 'forcelimited="false"'), 0.0),
+    ("back_emf", xml, float(s["back_emf"])),
+):
     m = mujoco.MjModel.from_xml_string(text)
+    m.dof_damping[6:] += extra
     times = []
     for rep in range(3):
         d = mujoco.MjData(m)
         d.qpos[:] = s["qpos"]; d.qvel[:] = s["qvel"]
         mujoco.mj_forward(m, d)
-        contacts, first, unstable = 0, None, None
+        contacts, first, unstable, top = 0, None, None, 0.0
         begin = time.perf_counter()
         for row in s["ctrl"]:
             d.ctrl[:] = row
@@ -65,6 +74,7 @@ for variant, text in (("clamped", xml), ("unclamped", xml.replace('forcelimited=
                 before = d.time
                 mujoco.mj_step(m, d)
                 contacts += d.ncon
+                top = max(top, float(np.abs(d.qvel[6:]).max()))
                 if first is None:
                     first = float(np.abs(d.qvel[6:]).max())
                 if unstable is None and d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
@@ -78,6 +88,7 @@ for variant, text in (("clamped", xml), ("unclamped", xml.replace('forcelimited=
         "step_us_min": min(times) * 1e6,
         "step_us_median": sorted(times)[1] * 1e6,
         "contacts": contacts / (len(s["ctrl"]) * int(s["substeps"])),
+        "top_joint_speed": float(top),
     }
 print(json.dumps(out))
 '''
@@ -102,7 +113,8 @@ def dump(folder: Path, cache_dir: Path, duration_s: float) -> None:
         setpoints = result.timeseries.setpoint
         ctrl = setpoints[1:] + (setpoints[1:] - setpoints[:-1]) / setup.dt * e._ctrl_shift
         (folder / "model.xml").write_text(xml)
-        np.savez(folder / "state.npz", qpos=e.data.qpos, qvel=e.data.qvel, ctrl=ctrl, substeps=cfg.trial.substeps, q_final=result.timeseries.q[-1])
+        back_emf = cfg.snake.torque_limit_nm / cfg.snake.speed_limit_rad_s
+        np.savez(folder / "state.npz", qpos=e.data.qpos, qvel=e.data.qvel, ctrl=ctrl, substeps=cfg.trial.substeps, q_final=result.timeseries.q[-1], back_emf=back_emf)
     finally:
         scene.close()
 
@@ -122,16 +134,16 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit(f"mujoco_versions: {python} failed: {done.stderr.strip().splitlines()[-1:]}")
             rows.append(json.loads(done.stdout.strip().splitlines()[-1]))
     print(f"Default pile, NC, pose 0, {args.duration:g} s replayed from the settled state; load {os.getloadavg()[0]:.2f} at the end.\n")
-    print("| mujoco | first step, largest joint speed [rad/s] | the trial to the bit | unstable at [s] | step [us], clamped (min / median) | step [us], unclamped (min / median) | contacts a step (unclamped) |")
-    print("| --- | ---: | --- | ---: | ---: | ---: | ---: |")
+    print("| mujoco | model | first step, largest joint speed [rad/s] | largest joint speed [rad/s] | the trial to the bit | unstable at [s] | step [us] (min / median) | contacts a step |")
+    print("| --- | --- | ---: | ---: | --- | ---: | ---: | ---: |")
     for r in rows:
-        c, u = r["clamped"], r["unclamped"]
-        unstable = "-" if c["unstable_at_s"] is None else f"{c['unstable_at_s']:.2f}"
-        clamped = "-" if c["unstable_at_s"] is not None else f"{c['step_us_min']:.0f} / {c['step_us_median']:.0f}"
-        print(
-            f"| {r['version']} | {c['first_step_joint_speed']:.1f} | {'yes' if c['identical'] else 'no'} | {unstable} | {clamped} | "
-            f"{u['step_us_min']:.0f} / {u['step_us_median']:.0f} | {u['contacts']:.2f} |"
-        )
+        for variant in ("clamped", "unclamped", "back_emf"):
+            v = r[variant]
+            unstable = "-" if v["unstable_at_s"] is None else f"{v['unstable_at_s']:.2f}"
+            cost = "-" if v["unstable_at_s"] is not None else f"{v['step_us_min']:.0f} / {v['step_us_median']:.0f}"
+            top = "-" if v["unstable_at_s"] is not None else f"{v['top_joint_speed']:.2f}"
+            same = ("yes" if v["identical"] else "no") if variant == "clamped" else ""
+            print(f"| {r['version']} | {variant} | {v['first_step_joint_speed']:.1f} | {top} | {same} | {unstable} | {cost} | {v['contacts']:.2f} |")
     return 0
 
 

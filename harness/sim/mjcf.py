@@ -97,9 +97,10 @@ def _solref(stiffness: float, damping: float, mass: float, h: float) -> str:
     return _v(contact_solref(stiffness, damping, mass, h))
 
 
-def snake_xml(cfg: ExperimentConfig, ground_friction: float) -> tuple[str, str, str]:
+def snake_xml(cfg: ExperimentConfig, ground_friction: float, servo_damping: float = SERVO_DAMPING) -> tuple[str, str, str]:
     """(bodies, ground pairs, actuators) of the robot: MJCF fragments; ground_friction: the
-    ground's coefficient, which multiplies the skin's on the pairs."""
+    ground's coefficient, which multiplies the skin's on the pairs; servo_damping: the servo's kv
+    (the model's, or another for the rule that chose it, `harness.sim.servo`)."""
     snake = cfg.snake
     h = 1.0 / cfg.trial.physics_rate_hz
     radius = urdf_number(snake.diameter_m / 2)
@@ -147,7 +148,7 @@ def snake_xml(cfg: ExperimentConfig, ground_friction: float) -> tuple[str, str, 
         for k in range(len(lengths))
     )
     kp_b = snake.actuator.position_gain
-    kv = SERVO_DAMPING
+    kv = servo_damping
     actuators = "".join(
         f'<position name="joint_{j}" joint="joint_{j}" kp="{_f(kv * kp_b / h)}" kv="{_f(kv)}" forcelimited="true" '
         f'forcerange="{_f(-snake.torque_limit_nm)} {_f(snake.torque_limit_nm)}"/>'
@@ -156,14 +157,17 @@ def snake_xml(cfg: ExperimentConfig, ground_friction: float) -> tuple[str, str, 
     return body_xml, pairs, actuators
 
 
-def model_xml(cfg: ExperimentConfig, recipe: WorldRecipe, ground_half_size_m: float, cone: str = "elliptic") -> tuple[str, Names]:
+def model_xml(
+    cfg: ExperimentConfig, recipe: WorldRecipe, ground_half_size_m: float, cone: str = "elliptic", servo_damping: float = SERVO_DAMPING
+) -> tuple[str, Names]:
     """The whole model as MJCF text, and the names of its parts. cone: MuJoCo's friction cone,
     elliptic (Coulomb's law with the skin's two coefficients, the model) or pyramidal (the
-    agreement test's: a diamond |f1| / mu1 + |f2| / mu2 <= N, docs/MODEL.md, "MuJoCo")."""
+    agreement test's: a diamond |f1| / mu1 + |f2| / mu2 <= N, docs/MODEL.md, "MuJoCo");
+    servo_damping: the servo's kv (`snake_xml`)."""
     snake = cfg.snake
     skin = snake.skin
     h = 1.0 / cfg.trial.physics_rate_hz
-    bodies, pairs, actuators = snake_xml(cfg, recipe.ground_friction)
+    bodies, pairs, actuators = snake_xml(cfg, recipe.ground_friction, servo_damping)
     solref = _solref(skin.contact_stiffness_n_m, skin.contact_damping_n_s_m, snake.module_mass_kg, h)
     solimp = _v((IMPEDANCE, IMPEDANCE, 0.001, 0.5, 2.0))
     mu = skin.friction * recipe.obstacle_friction

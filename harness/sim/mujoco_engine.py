@@ -105,6 +105,12 @@ class MujocoEngine:
         """The engine of a trial: the model of (cfg, recipe), compiled once per process."""
         return cls(cfg, *compiled_model(cfg, recipe, recipe_sha256, ground_half_size_m))
 
+    @classmethod
+    def of_xml(cls, cfg: ExperimentConfig, xml: str, names: Names) -> "MujocoEngine":
+        """An engine on a model of its own (compiled from `xml`, not the process's shared one):
+        for a variant of the model, such as another servo gain or no gravity."""
+        return cls(cfg, compile_model(xml), names, hashlib.sha256(xml.encode()).hexdigest())
+
     # ------------------------------------------------------------------- the loop's calls ---
     def read(self) -> np.ndarray:
         d = self.data

@@ -28,6 +28,7 @@ from harness.robot.sensing import TorqueSensor
 from harness.sim.calibration import friction_offsets
 from harness.sim.metrics import thrust_metrics
 from harness.sim.scene import build_scene
+from harness.sim.servo import step_response
 from harness.sim.timeseries import TrialSeries
 from harness.sim.trial import CONTACT_SAMPLE_EVERY, _control_loop, settle_robot, stepped_forces
 
@@ -43,39 +44,10 @@ FLAT = ROOT / "configs" / "flat.yaml"
 DT = 1.0 / 60.0
 
 
-def _step_response(engine: str, joint: int, ground: bool, steps: int = 120) -> np.ndarray:
-    """(q [rad], motor torque [N m]) of `joint` over `steps` physics steps after a 0.3 rad
-    set-point step, (steps, 2)."""
-    cfg = load_experiment(FLAT, [f"engine={engine}"])
-    scene = build_scene(cfg, 0, None)
-    e, n = scene.engine, scene.engine.n_joints
-    try:
-        e.place(0.0, 0.0, 0.0, np.zeros(n))
-        if ground:
-            for _ in range(240):
-                e.send([0.0] * n, [0.0] * n)
-                e.step()
-        else:
-            e.raise_base(0.5)
-            if engine == "pybullet":
-                scene.client.setGravity(0.0, 0.0, 0.0)
-            else:  # a model of its own: the compiled one is shared by the process's engines
-                xml, names = mjcf.model_xml(cfg, scene.world.recipe, cfg.world.extent_m + 2.0)
-                scene.engine = e = MujocoEngine(cfg, compile_model(xml), names, "")
-                e.model.opt.gravity[:] = 0.0
-                e.place(0.0, 0.0, 0.0, np.zeros(n))
-                e.raise_base(0.5)
-        target = [0.0] * n
-        target[joint] = 0.3
-        out = []
-        for _ in range(steps):
-            e.send(target, [0.0] * n)
-            e.step()
-            reading = e.read()
-            out.append((reading[13 + joint], reading[13 + 2 * n + joint]))
-        return np.array(out)
-    finally:
-        scene.close()
+def _step_response(engine: str, joint: int, ground: bool) -> np.ndarray:
+    """(q [rad], motor torque [N m]) of `joint` over 120 physics steps after a 0.3 rad set-point
+    step, (120, 2) (`harness.sim.servo`)."""
+    return step_response(load_experiment(FLAT, [f"engine={engine}"]), joint, ground)
 
 
 @pytest.mark.parametrize(("joint", "ground"), [(8, False), (7, False), (8, True)])  # lateral 8, dorsal 7
