@@ -103,7 +103,7 @@ def empty_law(state: np.ndarray) -> np.ndarray:
     returned: the law state of a loop whose set-points come from elsewhere (a plug-in
     controller, the Gymnasium environment's actions), which `sense` still logs."""
     for name in STATE_FIELDS:
-        state[name] = 0.0 if state.dtype[name].kind == "f" else -1
+        state[name] = 0.0 if state.dtype[name].base.kind == "f" else -1  # base: a field of (slots,) has a subarray dtype
     return state
 
 

@@ -60,6 +60,40 @@ def test_records_hold_the_chain_the_sensor_the_law_and_the_command():
     assert rec.law_log.shape == (7, 2) and rec.law_log.dtype == state.planes.dtype
 
 
+def test_an_empty_law_has_no_window_and_no_region():
+    law = Law.of(controller_params(CFG.snake, CFG.controller, "DS", DT))
+    state = law.init().planes.copy()
+    state["amp"], state["absition"], state["region_absition"] = 0.3, 0.1, -0.2
+    assert (state["window_id"] >= 0).any()
+    out = kernel.empty_law(state)
+    assert out is state  # in place
+    for name in ("window_id", "mode", "next_id", "region_mode"):
+        assert (state[name] == -1).all(), name
+    for name in ("amp", "amp_rate", "absition", "region_absition"):
+        assert (state[name] == 0.0).all(), name
+
+
+def test_sensing_records_log_a_step_with_no_law():
+    sensor = TorqueSensor.create(SensorConfig(filter_time_constant_s=0.05, bias_std_nm=0.1), N, DT, np.random.default_rng(2))
+    twin = TorqueSensor.create(SensorConfig(filter_time_constant_s=0.05, bias_std_nm=0.1), N, DT, np.random.default_rng(2))
+    sent = np.linspace(-0.2, 0.2, N)
+    rec = kernel.sensing_records(CFG.snake, DT, sensor, sent, 3)
+    assert rec.law_params is None and rec.law_state.shape == (2,) and rec.law_state["window_id"].shape == (2, 1)
+    assert (rec.law_state["window_id"] == -1).all() and (rec.law_state["region_mode"] == -1).all()
+    assert np.array_equal(rec.command[0]["sent"], sent) and rec.log.shape == (3,) and rec.law_log.shape == (3, 2)
+    r = reading(np.random.default_rng(4))
+    chain = Chain.of(CFG.snake)
+    noise = sensor.next_noise()
+    out = kernel.sense(1, DT, r, np.zeros(N) if noise is None else noise, rec.robot, rec.sensor, rec.law_state, rec.command, rec.log, rec.law_log)
+    m = chain_motion(r[: kernel.BASE + 2 * N], chain.joint_x, chain.lateral, chain.centre_x, chain.com_x)
+    assert out[:3] == m[:3]
+    row = rec.log[1]
+    np.testing.assert_array_equal(row["q"], r[kernel.BASE : kernel.BASE + N])
+    np.testing.assert_array_equal(row["tau_ext"], twin.update(r[kernel.BASE + 2 * N :]))
+    np.testing.assert_array_equal(row["setpoint"], sent)
+    assert rec.law_log[1].tobytes() == rec.law_state.tobytes()
+
+
 def reading(rng: np.random.Generator) -> np.ndarray:
     orn = rng.normal(size=4)
     base = np.concatenate([rng.normal(0.0, 1.0, 3), orn / np.linalg.norm(orn), rng.normal(0.0, 0.5, 6)])
