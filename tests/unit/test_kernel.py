@@ -14,7 +14,7 @@ import pytest
 
 from harness.config.schema import ExperimentConfig, SensorConfig, SnakeConfig
 from harness.control.build import controller_params
-from harness.control.law import Law
+from harness.control.law import Law, state_dtype
 from harness.robot.kinematics import Chain, points
 from harness.robot.kinematics import motion as chain_motion
 from harness.robot.sensing import TorqueSensor
@@ -78,7 +78,7 @@ def test_sensing_records_log_a_step_with_no_law():
     twin = TorqueSensor.create(SensorConfig(filter_time_constant_s=0.05, bias_std_nm=0.1), N, DT, np.random.default_rng(2))
     sent = np.linspace(-0.2, 0.2, N)
     rec = kernel.sensing_records(CFG.snake, DT, sensor, sent, 3)
-    assert rec.law_params is None and rec.law_state.shape == (2,) and rec.law_state["window_id"].shape == (2, 1)
+    assert rec.law_params is None and rec.law_state.shape == (2,) and rec.law_state.dtype == state_dtype(1, 1)  # the smallest state
     assert (rec.law_state["window_id"] == -1).all() and (rec.law_state["region_mode"] == -1).all()
     assert np.array_equal(rec.command[0]["sent"], sent) and rec.log.shape == (3,) and rec.law_log.shape == (3, 2)
     r = reading(np.random.default_rng(4))
