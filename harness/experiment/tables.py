@@ -248,8 +248,7 @@ def _mean_of(rows: list[dict], key: str) -> float:
 
 
 def _number(value) -> float:
-    if value is None or value == "":
-        return math.nan
+    """A table cell as a number: NaN for None, "" or text that is not one."""
     try:
         return float(value)
     except (TypeError, ValueError):

@@ -5,6 +5,7 @@ on), simulator-free."""
 from __future__ import annotations
 
 import importlib.metadata
+import importlib.util
 
 import pytest
 
@@ -174,3 +175,12 @@ def test_a_mujoco_config_on_an_unsupported_mujoco_fails_its_plan_in_one_line(mon
     monkeypatch.setattr(importlib.metadata, "version", lambda name: "4.2.0")
     with pytest.raises(HarnessError, match=r"^cfg.yaml: engine: mujoco 4.2.0 is not supported \(its servo needs"):
         check_plugins(cfg, "cfg.yaml: ")
+
+
+def test_a_mujoco_config_without_mujoco_installed_fails_its_plan_in_one_line(monkeypatch):
+    cfg = ExperimentConfig.model_validate({"engine": "mujoco"})
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "mujoco" else real(name, *a))
+    with pytest.raises(HarnessError) as err:
+        check_plugins(cfg)
+    assert str(err.value) == "engine: mujoco needs the MuJoCo package, which is not installed: pip install -e '.[mujoco]'"

@@ -52,6 +52,21 @@ def test_record_version_from_the_field_or_dated_by_hash(cfg):
     assert record_version_of({"config_hash": config_hash(other, spec, 1)}, cfg, spec) is None
 
 
+def test_every_record_version_is_dated_by_its_hash(cfg):
+    spec = plan_trials(cfg, video=False)[0]
+    for version in range(1, RECORD_VERSION + 1):
+        assert record_version_of({"config_hash": config_hash(cfg, spec, version)}, cfg, spec) == version
+
+
+def test_failed_trials_of_older_versions_stop_a_run_too_and_each_version_is_counted(cfg, tmp_path):
+    specs = plan_trials(cfg, video=False)
+    _write_trial(tmp_path, cfg, specs[0], 1, status="failed")  # finished, though failed
+    _write_trial(tmp_path, cfg, specs[1], 3)
+    _write_trial(tmp_path, cfg, specs[2], 3, with_field=False)
+    with pytest.raises(HarnessError, match=r"\(1 at record version 1, 2 at record version 3; this harness"):
+        check_record_versions(cfg, tmp_path, specs)
+
+
 def test_older_finished_trials_stop_a_run(cfg, tmp_path):
     specs = plan_trials(cfg, video=False)
     _write_trial(tmp_path, cfg, specs[0], 2, with_field=False)  # written before trial.json had the field
@@ -88,10 +103,11 @@ def test_provenance_line_names_versions_and_recipes(cfg):
         {"trial_id": specs[0].trial_id, "record_version": "", "config_hash": config_hash(cfg, specs[0], 2), "recipe_sha256": ""},
         {"trial_id": specs[1].trial_id, "record_version": "3", "recipe_sha256": "c" * 64},
         {"trial_id": "XX_p09_r09", "record_version": "", "config_hash": "?", "recipe_sha256": ""},
+        {"trial_id": specs[2].trial_id, "record_version": "", "config_hash": "of another config", "recipe_sha256": ""},
     ]
     assert provenance_line(rows, cfg) == (
-        "Trial records: record version 2 (1 trials), 3 (1 trials), unknown (1 trials); "
-        "world recipe cccccccccccc... (1 trials), not recorded (2 trials)."
+        "Trial records: record version 2 (1 trials), 3 (1 trials), unknown (2 trials); "
+        "world recipe cccccccccccc... (1 trials), not recorded (3 trials)."
     )
 
 

@@ -116,3 +116,99 @@ def test_summary_averages_the_per_trial_thrust_shares():
     for row in rows:
         row["thrust_obstacle_frac"] = ""
     assert "obstacle thrust share" not in summary_markdown(summarize(rows), "t")
+
+
+def test_contact_forces_sum_every_component_of_every_direction():
+    """Normals and friction directions off the axes, so each component of each term counts."""
+    rng = np.random.default_rng(11)
+
+    def unit():
+        v = rng.normal(size=3)
+        return tuple(v / np.linalg.norm(v))
+
+    points = [point(ROCK, PEG, unit(), 50.0, f1=4.0, d1=unit(), f2=2.0, d2=unit())]  # not the robot's: skipped
+    expected_ground, expected_obstacle = np.zeros(3), np.zeros(3)
+    for a, b in [(ROBOT, GROUND), (GROUND, ROBOT), (ROBOT, ROCK), (PEG, ROBOT), (ROBOT, GROUND)]:
+        normal, d1, d2 = unit(), unit(), unit()
+        n, f1, f2 = rng.uniform(1.0, 20.0), rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0)
+        points.append(point(a, b, normal, n, f1=f1, d1=d1, f2=f2, d2=d2))
+        force = (n * np.array(normal) + f1 * np.array(d1) + f2 * np.array(d2)) * (1.0 if a == ROBOT else -1.0)
+        if GROUND in (a, b):
+            expected_ground += force
+        else:
+            expected_obstacle += force
+    ground, obstacle = metrics.contact_forces(points, ROBOT, GROUND)
+    np.testing.assert_allclose(ground, expected_ground, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(obstacle, expected_obstacle, rtol=1e-12, atol=1e-12)
+
+
+def test_thrust_takes_the_direction_from_the_first_and_last_centroid_only():
+    ts = series()
+    ts.t[:] += 5.0  # a series need not start at 0: the samples' spacing is what counts
+    rows = len(ts.t)
+    ts.centroid[:, 0], ts.centroid[:, 1] = 1.0 + 0.2 * np.sin(np.arange(rows)), -2.0 + 0.1 * np.cos(np.arange(rows))
+    ts.centroid[0, :2], ts.centroid[-1, :2] = (1.0, 1.0), (1.3, 1.4)  # net (0.3, 0.4): u = (0.6, 0.8)
+    sampled = np.flatnonzero(ts.ground_contacts >= 0)
+    ts.ground_contacts[sampled[3]] = 0  # a sample with no ground contact is a sample
+    ts.obstacle_force[sampled] = [3.0, -1.0, 9.0]  # along u: 1.0
+    ts.ground_force[sampled] = [-2.0, 0.5, 30.0]  # along u: -0.8
+    ts.ground_force[sampled[3]] = [1.0, 1.0, 0.0]  # along u: 1.4
+    m = metrics.thrust_metrics(ts, ExperimentConfig())
+    dt = 4 / 60
+    assert m["thrust_obstacle_push_ns"] == pytest.approx(11 * 1.0 * dt) and m["thrust_obstacle_resist_ns"] == 0.0
+    assert m["thrust_ground_push_ns"] == pytest.approx(1.4 * dt) and m["thrust_ground_resist_ns"] == pytest.approx(10 * 0.8 * dt)
+    assert m["thrust_obstacle_frac"] == pytest.approx(11.0 / 12.4)
+
+
+def test_thrust_of_a_sideways_travel_and_of_the_shortest_series():
+    cfg = ExperimentConfig()
+    ts = series()
+    ts.centroid[:, 0] = 0.0
+    ts.centroid[:, 1] = np.linspace(0.0, 0.4, len(ts.t))  # along +y only
+    sampled = np.flatnonzero(ts.ground_contacts >= 0)
+    ts.obstacle_force[sampled] = [5.0, 2.0, 0.0]
+    assert metrics.thrust_metrics(ts, cfg)["thrust_obstacle_push_ns"] == pytest.approx(11 * 2.0 * 4 / 60)
+    two = TrialSeries.allocate(2, 16, 5, 5)  # two rows, both sampled, exactly the shortest displacement
+    two.t[:] = (0.0, 0.5)
+    two.centroid[1, 0] = metrics.THRUST_MIN_DISPLACEMENT_BL * cfg.snake.length_m
+    two.ground_contacts[:] = 3
+    two.obstacle_force[:] = [1.0, 0.0, 0.0]
+    two.ground_force[:] = [1.0, 0.0, 0.0]
+    m = metrics.thrust_metrics(two, cfg)
+    assert m["thrust_obstacle_push_ns"] == pytest.approx(2 * 0.5) and m["thrust_obstacle_frac"] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("missing", ["ground_force", "obstacle_force", "ground_contacts"])
+def test_thrust_is_nan_without_any_one_of_its_fields_but_the_joint_stops_are_read(missing):
+    ts = series()
+    ts.obstacle_force[::4] = [3.0, 0.0, 0.0]
+    ts.q[5, 2] = math.pi / 2
+    setattr(ts, missing, None)
+    m = metrics.thrust_metrics(ts, ExperimentConfig())
+    assert all(math.isnan(m[key]) for key in m if key.startswith("thrust"))
+    assert m["joint_stop_frac"] == pytest.approx(1 / 41)
+
+
+def test_joint_stop_fraction_at_the_margin_and_of_one_row():
+    limit = math.pi / 2
+    at_margin = np.zeros((2, 16))
+    at_margin[0, 4] = limit - metrics.JOINT_STOP_MARGIN_RAD  # on the margin counts
+    assert metrics.joint_stop_fraction(at_margin, limit) == 0.5
+    assert metrics.joint_stop_fraction(at_margin[:1], limit) == 1.0
+
+
+def test_thrust_table_text():
+    from harness.experiment.tables import thrust_markdown
+
+    summary = {"controllers": {"NC": {"thrust_obstacle_frac": 0.25, "joint_stop_frac": 0.125}, "DS": {"thrust_obstacle_frac": math.nan, "joint_stop_frac": 0.5}}}
+    assert thrust_markdown(summary) == [
+        "",
+        "Thrust: obstacle share of the propulsive contact impulse along each trial's net displacement "
+        "(`thrust_obstacle_frac`, docs/MODEL.md, \"Thrust\"), and the fraction of the time some joint is within "
+        "0.05 rad of its stop, each the mean over the controller's trials.",
+        "",
+        "| controller | obstacle thrust share | time at a joint stop |",
+        "|---|---:|---:|",
+        "| NC | 0.25 | 0.12 |",
+        "| DS | n/a | 0.50 |",
+    ]
