@@ -32,6 +32,7 @@ import os
 import subprocess
 import sys
 import tempfile
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -133,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
             if done.returncode != 0:
                 raise SystemExit(f"mujoco_versions: {python} failed: {done.stderr.strip().splitlines()[-1:]}")
             rows.append(json.loads(done.stdout.strip().splitlines()[-1]))
+    print(f"# The MuJoCo model on other MuJoCo versions\n\nWritten by `benchmarks/mujoco_versions.py` on {datetime.now(timezone.utc).date()}.")
     print(f"Default pile, NC, pose 0, {args.duration:g} s replayed from the settled state; load {os.getloadavg()[0]:.2f} at the end.\n")
     print("| mujoco | model | first step, largest joint speed [rad/s] | largest joint speed [rad/s] | the trial to the bit | unstable at [s] | step [us] (min / median) | contacts a step |")
     print("| --- | --- | ---: | ---: | --- | ---: | ---: | ---: |")
