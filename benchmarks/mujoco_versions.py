@@ -20,7 +20,12 @@ state three times and reports:
   unstable, on the same pile and controls); `back_emf`, the model with the motor's back-EMF
   added as joint damping, torque limit over speed limit (7 / 2.2 = 3.2 N m s/rad), which
   MuJoCo integrates implicitly at any force: a candidate for a model that runs on MuJoCo 3.5
-  and later (docs/MODEL.md, "MuJoCo versions"), replayed open loop on the model's controls.
+  and later (docs/MODEL.md, "MuJoCo versions"), replayed open loop on the model's controls;
+  `emulated` (MuJoCo 3.5 and later only), the model with 3.3's integration of a clamped actuator
+  written out: before each physics step, every actuator whose force the step will clamp (its
+  force follows from the state) gets kv added to its joint's damping and kv qd as an applied
+  force, so the implicit step has 3.3's derivative and the same force.
+- how far each variant's final joint angles and base position are from the trial's.
 """
 
 from __future__ import annotations
@@ -55,13 +60,21 @@ folder = sys.argv[1]
 s = np.load(folder + "/state.npz")
 xml = open(folder + "/model.xml").read()
 out = {"version": mujoco.__version__}
+old_integration = tuple(int(v) for v in mujoco.__version__.split(".")[:2]) < (3, 5)
 for variant, text, extra in (
     ("clamped", xml, 0.0),
     ("unclamped", xml.replace('forcelimited="true"', 'forcelimited="false"'), 0.0),
     ("back_emf", xml, float(s["back_emf"])),
+    ("emulated", xml, 0.0),
 ):
+    if variant == "emulated" and old_integration:
+        continue  # 3.3 and 3.4 integrate that way already
     m = mujoco.MjModel.from_xml_string(text)
     m.dof_damping[6:] += extra
+    kp, kv, limit = m.actuator_gainprm[:, 0].copy(), -m.actuator_biasprm[:, 2].copy(), m.actuator_forcerange[:, 1].copy()
+    dofs = m.jnt_dofadr[m.actuator_trnid[:, 0]]
+    qadr = m.jnt_qposadr[m.actuator_trnid[:, 0]]
+    damping = m.dof_damping[dofs].copy()
     times = []
     for rep in range(3):
         d = mujoco.MjData(m)
@@ -73,6 +86,11 @@ for variant, text, extra in (
             d.ctrl[:] = row
             for _ in range(int(s["substeps"])):
                 before = d.time
+                if variant == "emulated":  # 3.3's implicit step: a clamped actuator keeps its damping's derivative
+                    qd = d.qvel[dofs]
+                    clamped = np.abs(kp * (d.ctrl - d.qpos[qadr]) - kv * qd) > limit
+                    m.dof_damping[dofs] = damping + np.where(clamped, kv, 0.0)
+                    d.qfrc_applied[dofs] = np.where(clamped, kv * qd, 0.0)  # the same force: only the derivative added
                 mujoco.mj_step(m, d)
                 contacts += d.ncon
                 top = max(top, float(np.abs(d.qvel[6:]).max()))
@@ -85,6 +103,8 @@ for variant, text, extra in (
     out[variant] = {
         "first_step_joint_speed": first,
         "identical": bool(np.array_equal(d.qpos[7:7 + n], s["q_final"])),
+        "final_q_deviation": float(np.abs(d.qpos[7:7 + n] - s["q_final"]).max()),
+        "base_xy": d.qpos[:2].tolist(),
         "unstable_at_s": unstable,
         "step_us_min": min(times) * 1e6,
         "step_us_median": sorted(times)[1] * 1e6,
@@ -136,16 +156,21 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(json.loads(done.stdout.strip().splitlines()[-1]))
     print(f"# The MuJoCo model on other MuJoCo versions\n\nWritten by `benchmarks/mujoco_versions.py` on {datetime.now(timezone.utc).date()}.")
     print(f"Default pile, NC, pose 0, {args.duration:g} s replayed from the settled state; load {os.getloadavg()[0]:.2f} at the end.\n")
-    print("| mujoco | model | first step, largest joint speed [rad/s] | largest joint speed [rad/s] | the trial to the bit | unstable at [s] | step [us] (min / median) | contacts a step |")
-    print("| --- | --- | ---: | ---: | --- | ---: | ---: | ---: |")
+    reference = np.array(rows[0]["clamped"]["base_xy"])  # this interpreter's replay of the model: the trial itself
+    print("| mujoco | model | first step, largest joint speed [rad/s] | largest joint speed [rad/s] | the trial to the bit | final q from the trial's [rad] | final base from the trial's [m] | unstable at [s] | step [us] (min / median) | contacts a step |")
+    print("| --- | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:
-        for variant in ("clamped", "unclamped", "back_emf"):
+        for variant in ("clamped", "unclamped", "back_emf", "emulated"):
+            if variant not in r:
+                continue
             v = r[variant]
             unstable = "-" if v["unstable_at_s"] is None else f"{v['unstable_at_s']:.2f}"
             cost = "-" if v["unstable_at_s"] is not None else f"{v['step_us_min']:.0f} / {v['step_us_median']:.0f}"
             top = "-" if v["unstable_at_s"] is not None else f"{v['top_joint_speed']:.2f}"
             same = ("yes" if v["identical"] else "no") if variant == "clamped" else ""
-            print(f"| {r['version']} | {variant} | {v['first_step_joint_speed']:.1f} | {top} | {same} | {unstable} | {cost} | {v['contacts']:.2f} |")
+            dq = "-" if v["unstable_at_s"] is not None else f"{v['final_q_deviation']:.3g}"
+            dx = "-" if v["unstable_at_s"] is not None else f"{float(np.hypot(*(np.array(v['base_xy']) - reference))):.3f}"
+            print(f"| {r['version']} | {variant} | {v['first_step_joint_speed']:.1f} | {top} | {same} | {dq} | {dx} | {unstable} | {cost} | {v['contacts']:.2f} |")
     return 0
 
 
