@@ -11,6 +11,8 @@ depends on, and recorded with each trial.
 
 from __future__ import annotations
 
+import importlib.metadata
+
 import logging
 from pathlib import Path
 
@@ -48,8 +50,9 @@ def calibration_key(cfg: ExperimentConfig) -> str:
         "calibration": cfg.controller.calibration.model_dump(mode="json"),
         "rates": [cfg.trial.physics_rate_hz, cfg.trial.control_rate_hz],
     }
-    if cfg.engine != "pybullet":  # each engine calibrates its own ground friction; PyBullet keeps its keys
+    if cfg.engine != "pybullet":  # each engine, and each of its versions, calibrates its own; PyBullet keeps its keys
         payload["engine"] = cfg.engine
+        payload["engine_version"] = importlib.metadata.version(cfg.engine)
     return canonical_hash(payload)
 
 

@@ -19,6 +19,7 @@ import hashlib
 import logging
 
 import numpy as np
+from numba import njit
 
 from harness.config.schema import ExperimentConfig
 from harness.core.errors import HarnessError
@@ -35,6 +36,11 @@ except ImportError as exc:  # pragma: no cover (the test extra installs it)
     raise HarnessError("engine: mujoco needs the MuJoCo package: pip install -e '.[mujoco]'") from exc
 if unsupported_mujoco(mujoco.__version__):
     raise HarnessError(unsupported_mujoco(mujoco.__version__))
+
+OLD_CLAMP_INTEGRATION = tuple(int(part) for part in mujoco.__version__.split(".")[:2]) < (3, 5)
+"""Whether this MuJoCo keeps a force-clamped actuator's damping in its implicit step, as the model
+was measured with (3.3, 3.4); from 3.5 on `MujocoEngine.step` writes that integration out
+(`clamped_damping`, `harness.sim.mujoco_versions`)."""
 
 log = logging.getLogger(__name__)
 mujoco.set_mju_user_warning(lambda message: log.warning("mujoco: %s", message.strip()))
@@ -72,6 +78,28 @@ def compiled_model(cfg: ExperimentConfig, recipe: WorldRecipe, recipe_sha256: st
     return _MODELS[key]
 
 
+def clamped_damping(kp, kv, limit, dofs, qadr, damping0, ctrl, qpos, qvel, damping, applied):  # pragma: no cover (compiled)
+    """MuJoCo 3.3's implicit step of a force-clamped position actuator, written out for MuJoCo
+    3.5 and later, before each physics step: an actuator whose force kp (ctrl - q) - kv qd the
+    step will clamp (|force| > limit; the state gives it) has kv added to its joint's damping and
+    kv qd applied to its joint, which gives the implicit step the actuator's derivative -kv (as
+    3.3 kept it) and leaves the step's forces as they are; every other joint has its own damping
+    (damping0) and nothing applied. In place on the model's `dof_damping` and the data's
+    `qfrc_applied`."""
+    for i in range(kp.size):
+        j = dofs[i]
+        qd = qvel[j]
+        if abs(kp[i] * (ctrl[i] - qpos[qadr[i]]) - kv[i] * qd) > limit[i]:
+            damping[j] = damping0[i] + kv[i]
+            applied[j] = kv[i] * qd
+        else:
+            damping[j] = damping0[i]
+            applied[j] = 0.0
+
+
+clamped_damping = njit(cache=True)(clamped_damping)
+
+
 class MujocoEngine:
     name = "mujoco"
 
@@ -98,6 +126,13 @@ class MujocoEngine:
         self._centres[0] = 0.0  # link_0's frame is at its centre
         self._force = np.zeros(6)
         self._ang = np.zeros(3)
+        joints = m.actuator_trnid[:, 0]
+        self._servo = (  # clamped_damping's constants: kp, kv, the torque limit, the joints' dof and qpos addresses, their damping
+            m.actuator_gainprm[:, 0].copy(), -m.actuator_biasprm[:, 2].copy(), m.actuator_forcerange[:, 1].copy(),
+            m.jnt_dofadr[joints].astype(np.int64), m.jnt_qposadr[joints].astype(np.int64), m.dof_damping[m.jnt_dofadr[joints]].copy(),
+        )  # fmt: skip
+        if not OLD_CLAMP_INTEGRATION:  # the model is shared by the process's engines: its damping as compiled
+            m.dof_damping[self._servo[3]] = self._servo[5]
         mujoco.mj_forward(m, self.data)
 
     @classmethod
@@ -131,7 +166,10 @@ class MujocoEngine:
         self.data.ctrl[:] = np.asarray(positions, dtype=float) + np.asarray(rates, dtype=float) * self._ctrl_shift
 
     def step(self) -> None:
-        mujoco.mj_step(self.model, self.data)
+        m, d = self.model, self.data
+        if not OLD_CLAMP_INTEGRATION:
+            clamped_damping(*self._servo, d.ctrl, d.qpos, d.qvel, m.dof_damping, d.qfrc_applied)
+        mujoco.mj_step(m, d)
 
     def _robot_contacts(self):
         d = self.data

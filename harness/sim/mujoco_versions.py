@@ -3,13 +3,17 @@ PyBullet), for the plan's check of a config before anything is built."""
 
 from __future__ import annotations
 
-SUPPORTED_MUJOCO = ((3, 3, 7), (3, 5, 0))
-"""The MuJoCo versions this model runs on, [first, last): 3.3.7 (every figure's) and 3.4.0 (the
-default pile's NC trial bit for bit the same). MuJoCo 3.5.0 stopped the implicit damping of a
-force-clamped actuator (its changelog calls the old behaviour a bug, commit b4668294); the
-model's servo relies on it: on MuJoCo 3.17.0 and 4.2.0 the same trial's first physics step gives
-the head's joint 51 rad/s (2.7 on 3.3.7) and MuJoCo resets the simulation at 1.79 s and 1.32 s (the two)
-(docs/MODEL.md, "MuJoCo versions"; `benchmarks/mujoco_versions.py` measures it)."""
+SUPPORTED_MUJOCO = ((3, 3, 7), (5, 0, 0))
+"""The MuJoCo versions this model runs on, [first, last). The model's servo was measured on
+3.3.7, which keeps a force-clamped actuator's damping in its implicit step (3.4.0 gives the
+default pile's NC trial bit for bit the same). MuJoCo 3.5.0 stopped that (its changelog calls it
+a bug, commit b4668294): there the servo as compiled is unstable (on 3.17.0 and 4.2.0 the same
+trial's first physics step gives the head's joint 51 rad/s against 2.7, and MuJoCo resets the
+simulation at 1.79 s and 1.32 s), so from 3.5 on `mujoco_engine.MujocoEngine.step` writes 3.3's
+integration out (`mujoco_engine.clamped_damping`). MuJoCo 5 has not been tried (docs/MODEL.md,
+"MuJoCo versions"; `benchmarks/mujoco_versions.py` measures them)."""
+PIN = "mujoco>=4.2,<4.3"
+"""The extra's MuJoCo (pyproject.toml), the version the figures are measured with."""
 
 
 def unsupported_mujoco(version: str) -> str | None:
@@ -21,9 +25,5 @@ def unsupported_mujoco(version: str) -> str | None:
     first, last = SUPPORTED_MUJOCO
     if first <= number < last:
         return None
-    why = (
-        "its servo needs the implicit damping of a force-clamped actuator, which MuJoCo 3.5 removed (the trials become unstable)"
-        if number >= last
-        else "older than the version the model was measured with"
-    )
-    return f"engine: mujoco {version} is not supported ({why}): pip install 'mujoco>=3.3.7,<3.4'"
+    why = "not tried with this model" if number >= last else "older than the version the model was measured with"
+    return f"engine: mujoco {version} is not supported ({why}): pip install '{PIN}'"

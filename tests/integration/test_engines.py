@@ -211,7 +211,7 @@ def test_a_mujoco_simulation_that_blows_up_fails_its_trial_instead_of_restarting
         e.place(0.0, 0.0, 0.0, np.zeros(e.n_joints))
         e.step()
         assert e.failure() is None
-        e.data.qfrc_applied[6] = 1e14  # a joint torque far beyond anything the model makes
+        e.data.xfrc_applied[e._links[3], 3:] = 1e14  # a torque on a link far beyond anything the model makes
         e.step()  # MuJoCo warns (to the log), resets its state and steps on
         assert "unstable" in e.failure()
     finally:

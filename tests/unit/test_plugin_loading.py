@@ -151,7 +151,7 @@ def test_an_entry_point_names_a_plugin(lab, monkeypatch):
     assert "mylab_ctrl" in sys.modules
 
 
-@pytest.mark.parametrize("version", ["3.3.7", "3.4.0"])
+@pytest.mark.parametrize("version", ["3.3.7", "3.4.0", "3.5.0", "4.2.0"])
 def test_the_mujoco_versions_the_model_was_measured_on_are_accepted(version):
     assert mujoco_versions.unsupported_mujoco(version) is None
 
@@ -159,8 +159,7 @@ def test_the_mujoco_versions_the_model_was_measured_on_are_accepted(version):
 @pytest.mark.parametrize(
     "version, why",
     [
-        ("3.5.0", "MuJoCo 3.5 removed"),
-        ("4.2.0", "MuJoCo 3.5 removed"),
+        ("5.0.0", "not tried with this model"),
         ("3.3.6", "older than the version"),
         ("x.y", "not a version this model knows"),
     ],
@@ -172,8 +171,8 @@ def test_other_mujoco_versions_are_refused_with_the_reason(version, why):
 def test_a_mujoco_config_on_an_unsupported_mujoco_fails_its_plan_in_one_line(monkeypatch):
     cfg = ExperimentConfig.model_validate({"engine": "mujoco"})
     check_plugins(cfg)  # the installed version (the test extra's) runs
-    monkeypatch.setattr(importlib.metadata, "version", lambda name: "4.2.0")
-    with pytest.raises(HarnessError, match=r"^cfg.yaml: engine: mujoco 4.2.0 is not supported \(its servo needs"):
+    monkeypatch.setattr(importlib.metadata, "version", lambda name: "5.1.0")
+    with pytest.raises(HarnessError, match=r"^cfg.yaml: engine: mujoco 5.1.0 is not supported \(not tried with this model\): pip install 'mujoco>=4.2,<4.3'$"):
         check_plugins(cfg, "cfg.yaml: ")
 
 
