@@ -133,6 +133,10 @@ class MujocoEngine:
         )  # fmt: skip
         if not OLD_CLAMP_INTEGRATION:  # the model is shared by the process's engines: its damping as compiled
             m.dof_damping[self._servo[3]] = self._servo[5]
+        d = self.data
+        self._clamped = None if OLD_CLAMP_INTEGRATION else (*self._servo, d.ctrl, d.qpos, d.qvel, m.dof_damping, d.qfrc_applied)
+        """`clamped_damping`'s arguments (views into the model and the data), or None where MuJoCo
+        integrates a clamped actuator as the model needs (3.3, 3.4)."""
         mujoco.mj_forward(m, self.data)
 
     @classmethod
@@ -166,10 +170,9 @@ class MujocoEngine:
         self.data.ctrl[:] = np.asarray(positions, dtype=float) + np.asarray(rates, dtype=float) * self._ctrl_shift
 
     def step(self) -> None:
-        m, d = self.model, self.data
-        if not OLD_CLAMP_INTEGRATION:
-            clamped_damping(*self._servo, d.ctrl, d.qpos, d.qvel, m.dof_damping, d.qfrc_applied)
-        mujoco.mj_step(m, d)
+        if self._clamped is not None:
+            clamped_damping(*self._clamped)
+        mujoco.mj_step(self.model, self.data)
 
     def _robot_contacts(self):
         d = self.data
@@ -201,11 +204,12 @@ class MujocoEngine:
         a, b, _ = self._robot_contacts()
         ground, obstacle = np.zeros(3), np.zeros(3)
         m, d, f = self.model, self.data, self._force
+        frames = d.contact.frame if a.size else None
         for i, (la, lb) in enumerate(zip(a.tolist(), b.tolist())):
             if (la >= 0) == (lb >= 0):
                 continue  # self-contact, or nothing of the robot
             mujoco.mj_contactForce(m, d, i, f)
-            on_geom2 = d.contact.frame[i].reshape(3, 3).T @ f[:3]
+            on_geom2 = frames[i].reshape(3, 3).T @ f[:3]
             on_robot, other = (on_geom2, la) if lb >= 0 else (-on_geom2, lb)
             if other == GROUND:
                 ground += on_robot
