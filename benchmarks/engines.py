@@ -39,7 +39,8 @@ import mujoco  # noqa: E402
 from harness.config.load import load_experiment  # noqa: E402
 from harness.sim import mjcf  # noqa: E402
 from harness.sim.calibration import friction_offsets  # noqa: E402
-from harness.sim.mujoco_engine import OLD_CLAMP_INTEGRATION, clamped_damping  # noqa: E402
+from harness.sim.clamped import clamped_damping  # noqa: E402
+from harness.sim.mujoco_engine import OLD_CLAMP_INTEGRATION  # noqa: E402
 from harness.sim.scene import build_scene, lay_snake, start_pose  # noqa: E402
 from harness.sim.servo import step_response  # noqa: E402
 from harness.sim.trial import settle_robot  # noqa: E402

@@ -57,7 +57,7 @@ joint 7 (dorsal), RMS over 0.5 s; `benchmarks/engines.py`): 2.5 (RMS 0.0096 and 
 force is clamped at the torque limit, so a larger kv slows the clamped servo (0.3 rad is reached
 in 83 ms by Bullet's motor and by kv 2.5, in 105 ms at kv 12), and kv 500 made the robot
 bounce off the ground. MuJoCo 3.5 dropped that damping, without which this servo is unstable;
-from 3.5 on the engine writes 3.3's integration out (`mujoco_engine.clamped_damping`)."""
+from 3.5 on the engine writes 3.3's integration out (`harness.sim.clamped.clamped_damping`)."""
 IMPEDANCE = 0.99
 """The soft contacts' constant impedance d (solimp dmin = dmax)."""
 GRAVITY = (0.0, 0.0, -9.81)

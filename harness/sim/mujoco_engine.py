@@ -19,13 +19,13 @@ import hashlib
 import logging
 
 import numpy as np
-from numba import njit
 
 from harness.config.schema import ExperimentConfig
 from harness.core.errors import HarnessError
 from harness.robot.urdf import link_centres
 from harness.sim.engine import PENETRATION_TOLERANCE_M
 from harness.sim.metrics import CONTACT_DISTANCE_M
+from harness.sim.clamped import clamped_damping
 from harness.sim.mjcf import Names, model_xml
 from harness.sim.mujoco_versions import unsupported_mujoco
 from harness.worlds.recipe import WorldRecipe
@@ -78,26 +78,6 @@ def compiled_model(cfg: ExperimentConfig, recipe: WorldRecipe, recipe_sha256: st
     return _MODELS[key]
 
 
-def clamped_damping(kp, kv, limit, dofs, qadr, damping0, ctrl, qpos, qvel, damping, applied):  # pragma: no cover (compiled)
-    """MuJoCo 3.3's implicit step of a force-clamped position actuator, written out for MuJoCo
-    3.5 and later, before each physics step: an actuator whose force kp (ctrl - q) - kv qd the
-    step will clamp (|force| > limit; the state gives it) has kv added to its joint's damping and
-    kv qd applied to its joint, which gives the implicit step the actuator's derivative -kv (as
-    3.3 kept it) and leaves the step's forces as they are; every other joint has its own damping
-    (damping0) and nothing applied. In place on the model's `dof_damping` and the data's
-    `qfrc_applied`."""
-    for i in range(kp.size):
-        j = dofs[i]
-        qd = qvel[j]
-        if abs(kp[i] * (ctrl[i] - qpos[qadr[i]]) - kv[i] * qd) > limit[i]:
-            damping[j] = damping0[i] + kv[i]
-            applied[j] = kv[i] * qd
-        else:
-            damping[j] = damping0[i]
-            applied[j] = 0.0
-
-
-clamped_damping = njit(cache=True)(clamped_damping)
 
 
 class MujocoEngine:

@@ -10,7 +10,7 @@ default pile's NC trial bit for bit the same). MuJoCo 3.5.0 stopped that (its ch
 a bug, commit b4668294): there the servo as compiled is unstable (on 3.17.0 and 4.2.0 the same
 trial's first physics step gives the head's joint 51 rad/s against 2.7, and MuJoCo resets the
 simulation at 1.79 s and 1.32 s), so from 3.5 on `mujoco_engine.MujocoEngine.step` writes 3.3's
-integration out (`mujoco_engine.clamped_damping`). MuJoCo 5 has not been tried (docs/MODEL.md,
+integration out (`harness.sim.clamped.clamped_damping`). MuJoCo 5 has not been tried (docs/MODEL.md,
 "MuJoCo versions"; `benchmarks/mujoco_versions.py` measures them)."""
 PIN = "mujoco>=4.2,<4.3"
 """The extra's MuJoCo (pyproject.toml), the version the figures are measured with."""
