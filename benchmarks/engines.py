@@ -40,7 +40,6 @@ from harness.config.load import load_experiment  # noqa: E402
 from harness.sim import mjcf  # noqa: E402
 from harness.sim.calibration import friction_offsets  # noqa: E402
 from harness.sim.clamped import clamped_damping  # noqa: E402
-from harness.sim.mujoco_engine import OLD_CLAMP_INTEGRATION  # noqa: E402
 from harness.sim.scene import build_scene, lay_snake, start_pose  # noqa: E402
 from harness.sim.servo import step_response  # noqa: E402
 from harness.sim.trial import settle_robot  # noqa: E402
@@ -78,13 +77,13 @@ def raw_replay(setup: Setup, setpoints: np.ndarray) -> tuple[Clocks, np.ndarray]
         ctrl = (setpoints[1:] + (setpoints[1:] - setpoints[:-1]) / setup.dt * shift).tolist()
         substeps = range(cfg.trial.substeps)
         step = mujoco.mj_step
-        servo = e._servo  # from MuJoCo 3.5 on, 3.3's integration of a clamped actuator is part of the physics
+        clamped = e._clamped  # from MuJoCo 3.5 on, 3.3's integration of a clamped actuator is part of the physics
         begin = Clocks.now()
         for row in ctrl:
             data.ctrl[:] = row
             for _ in substeps:
-                if not OLD_CLAMP_INTEGRATION:
-                    clamped_damping(*servo, data.ctrl, data.qpos, data.qvel, model.dof_damping, data.qfrc_applied)
+                if clamped is not None:
+                    clamped_damping(*clamped)
                 step(model, data)
         loop = Clocks.now() - begin
         return loop, data.qpos[7 : 7 + n].copy()

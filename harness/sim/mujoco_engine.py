@@ -106,17 +106,20 @@ class MujocoEngine:
         self._centres[0] = 0.0  # link_0's frame is at its centre
         self._force = np.zeros(6)
         self._ang = np.zeros(3)
-        joints = m.actuator_trnid[:, 0]
-        self._servo = (  # clamped_damping's constants: kp, kv, the torque limit, the joints' dof and qpos addresses, their damping
-            m.actuator_gainprm[:, 0].copy(), -m.actuator_biasprm[:, 2].copy(), m.actuator_forcerange[:, 1].copy(),
-            m.jnt_dofadr[joints].astype(np.int64), m.jnt_qposadr[joints].astype(np.int64), m.dof_damping[m.jnt_dofadr[joints]].copy(),
-        )  # fmt: skip
-        if not OLD_CLAMP_INTEGRATION:  # the model is shared by the process's engines: its damping as compiled
-            m.dof_damping[self._servo[3]] = self._servo[5]
-        d = self.data
-        self._clamped = None if OLD_CLAMP_INTEGRATION else (*self._servo, d.ctrl, d.qpos, d.qvel, m.dof_damping, d.qfrc_applied)
-        """`clamped_damping`'s arguments (views into the model and the data), or None where MuJoCo
-        integrates a clamped actuator as the model needs (3.3, 3.4)."""
+        self._clamped = None
+        """`clamped_damping`'s arguments (constants, then views into the model and the data), or
+        None where MuJoCo integrates a clamped actuator as the model needs (3.3, 3.4)."""
+        if not OLD_CLAMP_INTEGRATION:
+            d, dofs = self.data, m.jnt_dofadr[m.actuator_trnid[:, 0]].astype(np.int64)
+            # the joints' own damping as `mjcf` writes it, not as the model holds it now: the model is
+            # shared by the process's engines, and the last one's last step left its clamped joints' kv in it
+            damping0 = np.full(len(dofs), float(cfg.snake.joint_damping))
+            m.dof_damping[dofs] = damping0
+            self._clamped = (
+                m.actuator_gainprm[:, 0].copy(), -m.actuator_biasprm[:, 2].copy(), m.actuator_forcerange[:, 1].copy(),
+                dofs, m.jnt_qposadr[m.actuator_trnid[:, 0]].astype(np.int64), damping0,
+                d.ctrl, d.qpos, d.qvel, m.dof_damping, d.qfrc_applied,
+            )  # fmt: skip
         mujoco.mj_forward(m, self.data)
 
     @classmethod

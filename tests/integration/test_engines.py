@@ -240,3 +240,33 @@ def test_a_mujoco_run_writes_its_tables_and_an_opengl_video(tmp_path):
     # the recorded poses re-render through the same OpenGL renderer
     assert main(["render", str(out / "trials" / "NC_p00_r00"), "--out", str(tmp_path / "again.webm"), "--cache-dir", str(tmp_path / "cache")]) == 0
     assert (tmp_path / "again.webm").stat().st_size > 1000
+
+
+def test_a_mujoco_engine_on_the_shared_model_starts_from_the_joints_own_damping():
+    """The model is shared by a process's engines, and the emulation of 3.3's clamped servo
+    (MuJoCo 3.5 and later) leaves a clamped joint's kv in its damping after the last step: the
+    next engine must start from the damping the model was written with."""
+    from harness.sim.mujoco_engine import OLD_CLAMP_INTEGRATION
+
+    cfg = load_experiment(FLAT, ["engine=mujoco"])
+    first = build_scene(cfg, 0, None)
+    try:
+        e = first.engine
+        e.place(0.0, 0.0, 0.0, np.zeros(e.n_joints))
+        for _ in range(3):
+            e.send([1.2] * e.n_joints, [0.0] * e.n_joints)  # far from the joints: every servo at its limit
+            e.step()
+        model, dofs = e.model, e.model.jnt_dofadr[e.model.actuator_trnid[:, 0]]
+        if OLD_CLAMP_INTEGRATION:
+            assert e._clamped is None
+            return
+        assert (model.dof_damping[dofs] > cfg.snake.joint_damping).any()  # the last step's clamped joints
+    finally:
+        first.close()
+    second = build_scene(cfg, 0, None)
+    try:
+        assert second.engine.model is model  # the same compiled model
+        np.testing.assert_array_equal(model.dof_damping[dofs], cfg.snake.joint_damping)
+        np.testing.assert_array_equal(second.engine._clamped[5], cfg.snake.joint_damping)
+    finally:
+        second.close()
