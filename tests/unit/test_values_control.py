@@ -116,16 +116,23 @@ def test_a_restoring_stiffness_step_by_hand():
     assert got.amp[0] == pytest.approx(0.3125, rel=REL)
 
 
-def test_amplitude_clamp_zeroes_the_rate():
-    # M = 1, B = K = 0: A'_new = A' + dt F. From A = 0.6 at A' = 0.2 with F = 3: 0.5, A = 0.65 > 0.62
-    p = plane(mass=1.0, damping=0.0, stiffness=0.0, max_amp=0.62)
+def _clamped_both_sides(p):
+    """From A = 0.6 at A' = 0.2 with F = 3 (M = 1, B = K = 0: A' 0.5, A 0.65 > 0.62), and from
+    A = -0.6 at A' = -1 with no force (-0.7 < -0.62): clamped at +-0.62 with the rate zeroed.
+    Returns the negative side's fields."""
     ctl, st = start(p, 0.1, amp=0.6, amp_rate=0.2)
     got = fields(ctl, ctl.step(st, np.array([3.0]))[0])
     assert (got.amp[0], got.amp_rate[0]) == (0.62, 0.0)
-    # and on the negative side: A = -0.6 at A' = -1, no force: -0.7 < -0.62
     ctl, st = start(p, 0.1, amp=-0.6, amp_rate=-1.0)
     got = fields(ctl, ctl.step(st, np.array([0.0]))[0])
     assert (got.amp[0], got.amp_rate[0]) == (-0.62, 0.0)
+    return got
+
+
+def test_amplitude_clamp_zeroes_the_rate():
+    # M = 1, B = K = 0: A'_new = A' + dt F (`_clamped_both_sides`)
+    p = plane(mass=1.0, damping=0.0, stiffness=0.0, max_amp=0.62)
+    got = _clamped_both_sides(p)
     assert got.absition[0] == pytest.approx((-0.62 - 0.5 - 0.125) * 0.1, rel=REL)
     # inside the clamp the rate is kept
     ctl, st = start(p, 0.1, amp=0.5, amp_rate=0.2)
@@ -599,12 +606,7 @@ def test_absition_of_a_held_amplitude_with_the_law_options(option):
 def test_amplitude_clamp_with_the_law_options():
     # as test_amplitude_clamp_zeroes_the_rate, with an option of the law set
     p = plane(mass=1.0, damping=0.0, stiffness=0.0, max_amp=0.62, threshold_nominal=True)
-    ctl, st = start(p, 0.1, amp=0.6, amp_rate=0.2)
-    got = fields(ctl, ctl.step(st, np.array([3.0]))[0])
-    assert (got.amp[0], got.amp_rate[0]) == (0.62, 0.0)
-    ctl, st = start(p, 0.1, amp=-0.6, amp_rate=-1.0)
-    got = fields(ctl, ctl.step(st, np.array([0.0]))[0])
-    assert (got.amp[0], got.amp_rate[0]) == (-0.62, 0.0)
+    _clamped_both_sides(p)
     ctl, st = start(p, 0.1, amp=0.5, amp_rate=0.2)
     got = fields(ctl, ctl.step(st, np.array([0.0]))[0])
     assert (got.amp[0], got.amp_rate[0]) == (pytest.approx(0.52, rel=REL), 0.2)  # inside: rate kept
